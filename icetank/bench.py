@@ -55,8 +55,10 @@ def run_bench_cli(args) -> dict:
 
     precision = args.precision or "f64"
     init(arch=args.arch, precision=precision)
+    par = bool(getattr(args, "cpu_parallel", False))
     runs = [run_bench(args.floes, args.seconds, dt=args.dt, arch=args.arch,
-                      precision=precision, iterations=args.iterations)
+                      precision=precision, iterations=args.iterations, cpu_parallel=par,
+                      stir=args.stir)
             for _ in range(max(1, args.repeat))]
     rtfs = [r["realtime_factor"] for r in runs]
     out = dict(runs[0])
@@ -64,7 +66,8 @@ def run_bench_cli(args) -> dict:
     out["ns_per_floe_step"] = statistics.median(r["ns_per_floe_step"] for r in runs)
     out["realtime_factor_runs"] = rtfs
     prof = run_bench(args.floes, min(args.seconds, 1.0), dt=args.dt, arch=args.arch,
-                     precision=precision, iterations=args.iterations, profile=True)
+                     precision=precision, iterations=args.iterations, profile=True,
+                     cpu_parallel=par, stir=args.stir)
     out["phase_ms_per_step"] = prof["phase_ms_per_step"]
     out["profiled_realtime_factor"] = prof["realtime_factor"]
     if args.peer:
@@ -77,8 +80,10 @@ def run_bench_cli(args) -> dict:
 
 def format_bench(out: dict) -> str:
     """The human-readable lines of ``icetank bench``."""
+    stir = f" stirred at {out['stir']:g} m/s," if out.get("stir") else ""
     lines = [f"realtime_factor={out['realtime_factor']:.3f} floes={out['floes']}",
-             f"dt={out['dt']} s, iterations={out['iterations']}, {out['arch']}/{out['precision']},"
+             f"dt={out['dt']} s, iterations={out['iterations']}, {out['execution']}/"
+             f"{out['precision']},{stir}"
              f" {out['ns_per_floe_step']:.0f} ns per floe-step (median of "
              f"{len(out['realtime_factor_runs'])})"]
     ph = out.get("phase_ms_per_step") or {}
@@ -95,4 +100,40 @@ def format_bench(out: dict) -> str:
                          f"{out.get('ratio_to_peer', float('nan')):.2f}")
         else:
             lines.append(f"peer pymunk: {p.get('error')}")
+    return "\n".join(lines)
+
+
+def run_sweep_cli(args, sizes: list[int]) -> dict:
+    """Cost per floe-step across field sizes: for each N the median of ``--repeat`` timed runs
+    (no profiling), all in this one process, plus the spread max/min of the medians."""
+    from taichi_ice.bench import run_bench
+    from taichi_ice.runtime import init
+
+    precision = args.precision or "f64"
+    init(arch=args.arch, precision=precision)
+    par = bool(getattr(args, "cpu_parallel", False))
+    rows = []
+    for n in sizes:
+        runs = [run_bench(n, args.seconds, dt=args.dt, arch=args.arch, precision=precision,
+                          iterations=args.iterations, cpu_parallel=par, stir=args.stir)
+                for _ in range(max(1, args.repeat))]
+        rows.append(dict(floes=runs[0]["floes"], requested=n,
+                         realtime_factor=statistics.median(r["realtime_factor"] for r in runs),
+                         ns_per_floe_step=statistics.median(r["ns_per_floe_step"]
+                                                            for r in runs),
+                         execution=runs[0]["execution"], runs=len(runs)))
+    c = [r["ns_per_floe_step"] for r in rows]
+    return dict(sweep=rows, spread=max(c) / min(c), dt=args.dt, iterations=args.iterations,
+                precision=precision, execution=rows[0]["execution"], stir=args.stir)
+
+
+def format_sweep(out: dict) -> str:
+    stir = f", stirred at {out['stir']} m/s" if out.get("stir") else ""
+    lines = [f"cost per floe-step, {out['execution']}/{out['precision']}, dt={out['dt']} s, "
+             f"iterations={out['iterations']}{stir} (median of {out['sweep'][0]['runs']} "
+             "each):"]
+    for r in out["sweep"]:
+        lines.append(f"  floes={r['floes']:7d} realtime_factor={r['realtime_factor']:8.3f} "
+                     f"ns_per_floe_step={r['ns_per_floe_step']:6.0f}")
+    lines.append(f"spread (max/min ns per floe-step) = {out['spread']:.2f}")
     return "\n".join(lines)

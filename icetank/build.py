@@ -146,6 +146,7 @@ def tank_params(sc: Scenario) -> dict:
         vessel=tic.VesselParams(mass=tuple(sc.vessel.mass), damping=tuple(sc.vessel.damping)),
         solver=tic.SolverParams(dt=sc.solver.dt, iterations=sc.solver.iterations,
                                 capacity_factor=sc.solver.capacity_factor,
+                                cpu_parallel=sc.solver.cpu_parallel,
                                 arch=sc.solver.arch, precision=sc.solver.precision),
     )
 

@@ -131,9 +131,26 @@ def cmd_field(args) -> int:
 def cmd_bench(args) -> int:
     from icetank.bench import format_bench, run_bench_cli
 
+    if not args.stir >= 0:
+        raise ScenarioError([f"bench: --stir must be >= 0 m/s (got {args.stir})"])
     if args.floes < 10 or not args.seconds > 0 or not args.dt > 0:
         raise ScenarioError([f"bench: --floes must be >= 10 (got {args.floes}), --seconds and "
                              f"--dt > 0 (got {args.seconds}, {args.dt})"])
+    if args.sweep:
+        from icetank.bench import format_sweep, run_sweep_cli
+
+        try:
+            sizes = [int(x) for x in args.sweep.split(",") if x.strip()]
+        except ValueError:
+            sizes = []
+        if not sizes or min(sizes) < 10:
+            raise ScenarioError([f"bench: --sweep must be a comma-separated list of floe "
+                                 f"counts >= 10 (got {args.sweep!r})"])
+        summary = run_sweep_cli(args, sizes)
+        print(format_sweep(summary), flush=True)
+        if args.json:
+            _print_summary(summary, True)
+        return EXIT_OK
     summary = run_bench_cli(args)
     print(format_bench(summary), flush=True)
     if args.json:
@@ -240,6 +257,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--repeat", type=int, default=1, help="timed repetitions; the median is shown")
     p.add_argument("--peer", action="store_true",
                    help="also run the pymunk peer scene (needs pymunk) and print the ratio")
+    p.add_argument("--cpu-parallel", action="store_true",
+                   help="CPU: one parallel loop per phase on Taichi's thread pool instead of "
+                        "whole periods on one thread (solver.cpu_parallel)")
+    p.add_argument("--stir", type=float, default=0.0, metavar="M_S",
+                   help="give every floe a random velocity of this scale first (m/s), so the "
+                        "whole field moves (default 0: the field rests ahead of the hull)")
+    p.add_argument("--sweep", metavar="N1,N2,...",
+                   help="cost per floe-step at each floe count (e.g. 1000,4000,16000,64000) "
+                        "instead of one benchmark")
     p.add_argument("--json", action="store_true", help="print one JSON summary as the last line")
     p.set_defaults(func=cmd_bench)
 

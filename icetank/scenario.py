@@ -235,6 +235,10 @@ class Solver:
     capacity_factor: float = spec(
         2.0, "-", "floe capacity / initial floes (room for breaking)", lo=1.0, hi=100.0
     )
+    cpu_parallel: bool = spec(
+        False, doc="CPU only: one parallel loop per solver phase on all cores instead of whole "
+        "control periods on one thread (slower on the 2-core reference machine at every size; "
+        "for many-core machines; the results are bit-identical)")
 
 
 @dataclass(frozen=True)

@@ -41,7 +41,7 @@ def remove_overlapping_floes(field, polygon_t: np.ndarray, margin: float = 0.0):
 
 
 def bench_scene(n_floes: int, *, dt: float = 0.01, iterations: int = 10, seed: int = 0,
-                breaking: bool = False):
+                breaking: bool = False, cpu_parallel: bool = False):
     """Build the standard bench tank (requires :func:`taichi_ice.init` first)."""
     from .field import standard_bench_field
     from .hull import drillship_hull
@@ -54,26 +54,42 @@ def bench_scene(n_floes: int, *, dt: float = 0.01, iterations: int = 10, seed: i
     poly = hull.vertices_b @ np.array([[c, s], [-s, c]]) + np.array(HULL_START_T[:2])
     field = remove_overlapping_floes(field, poly, margin=0.01)
     tank = IceTank(field, hull, tank=TankParams(75.0, 18.0, 2.5), friction=FrictionParams(),
-                   solver=SolverParams(dt=dt, iterations=iterations, breaking=breaking))
+                   solver=SolverParams(dt=dt, iterations=iterations, breaking=breaking,
+                                       cpu_parallel=cpu_parallel))
     tank.reset_vessel(HULL_START_T, (TOW_SPEED, 0.0, 0.0), mode="towing")
     return tank
 
 
 def run_bench(n_floes: int, seconds: float = 5.0, dt: float = 0.01, arch: str = "cpu",
               precision: str = "f64", iterations: int = 10, warmup_steps: int = 20,
-              profile: bool = False, seed: int = 0) -> dict:
+              profile: bool = False, seed: int = 0, cpu_parallel: bool = False,
+              stir: float = 0.0) -> dict:
     """Time the standard scene.
+
+    ``stir`` (m/s, >= 0) gives every floe a random velocity before the warm-up (each
+    component normal with that standard deviation, and a yaw rate of ``stir / radius``), so
+    that the whole field moves and collides instead of resting ahead of the hull: the cost of
+    a field with no still floes.
 
     Returns
     -------
     dict with realtime_factor, floes, dt, steps, wall_s, floe_steps_per_s, ns_per_floe_step,
     phase_ms_per_step (broadphase, narrowphase, solve, integrate; only with ``profile``:
-    a ``ti.sync()`` between phases), arch, precision, max_penetration, tau_ice_b.
+    a ``ti.sync()`` between phases), arch, precision, execution (``cpu-serial``,
+    ``cpu-threaded`` or ``gpu``, see :attr:`IceTank.execution`), max_penetration, tau_ice_b.
     """
     from . import runtime
 
     runtime.init(arch, precision)
-    tank = bench_scene(n_floes, dt=dt, iterations=iterations, seed=seed)
+    if not stir >= 0.0:
+        raise ValueError(f"stir={stir!r}: must be >= 0 m/s")
+    tank = bench_scene(n_floes, dt=dt, iterations=iterations, seed=seed,
+                       cpu_parallel=cpu_parallel)
+    if stir > 0.0:
+        rng = np.random.default_rng(seed + 1)
+        n = tank.n_floes
+        r = tank.m.radius.to_numpy()[:n].astype(np.float64)
+        tank.set_floe_velocity(rng.normal(0.0, stir, (n, 2)), rng.normal(0.0, 1.0, n) * stir / r)
     tank.advance(warmup_steps * dt)
     steps = int(round(seconds / dt))
     if profile:
@@ -94,8 +110,10 @@ def run_bench(n_floes: int, seconds: float = 5.0, dt: float = 0.01, arch: str = 
         floe_steps_per_s=nf * steps / wall,
         ns_per_floe_step=wall / (nf * steps) * 1e9,
         arch=arch,
+        execution=tank.execution,
         precision=precision,
         iterations=iterations,
+        stir=stir,
         max_penetration=res.max_penetration,
         tau_ice_b=res.tau_ice_b.tolist(),
         phase_ms_per_step={k: v / steps * 1e3 for k, v in tank.phase_s.items()}

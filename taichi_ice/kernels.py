@@ -1,6 +1,27 @@
 """Taichi kernels of the ice tank, grouped by phase.
 
-One time step (``k_step``, a single kernel launch) is, in order:
+One time step is, in order, the four phases below. They run in one of two ways, with the same
+arithmetic and bit-identical results (``fast_math`` is off, see :mod:`taichi_ice.runtime`):
+
+* **one thread, whole periods per launch** (:func:`k_advance_serial`; the CPU default): a
+  launch runs up to ``n`` steps with every phase as a serial loop and the Jacobi passes as a
+  runtime loop, returning early after a step that flags a floe for breaking. The launch and
+  dispatch costs are paid once per period, not per phase.
+* **one parallel loop per phase** (:func:`k_step`; the GPU, or ``solver.cpu_parallel`` on the
+  CPU): ``iterations + 5`` top-level loops in 4 launches per step. On the 2-core reference
+  machine each parallel loop costs 15-40 us to dispatch and join and the worker threads wake
+  late: this path was slower than the one-thread path at every size measured (1k-64k
+  floes). It is the GPU's path, and the CPU's on machines where threads are cheap.
+
+Still floes
+-----------
+Three exact shortcuts skip work for floes the last step did not move (``s.still``: the
+integration left the pose bit-for-bit unchanged): their world vertices are kept, a floe that
+no contact touched (``ninc == 0``) keeps its impulse totals, which are still zero, and a
+neighbour pair found separated last step (``s.pe`` holds the separating axis, or
+:data:`PE_APART` for bounding circles apart) is skipped while neither floe moves. In a managed
+ice field most floes rest, so a step costs mostly what the moving floes cost. The results are
+bit-identical with the shortcuts off (``m.gi[SKIP_STILL] = 0``; a test compares the two).
 
 1. **broadphase** -- per floe: water drag and external load are applied to the velocity
    (semi-analytically, see :func:`drag_update`), the floe is binned into a uniform grid
@@ -83,7 +104,7 @@ HULL_R, VM1, VM2, VM3, VD1, VD2, VD3, MAX_SPEED, GRID_X0, GRID_Y0, SKIN = (
     23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33)
 N_PRM = 40
 # ---- model int slots (m.gi) ----------------------------------------------------------------
-NCX, NCY, KH, HAS_HULL = 0, 1, 2, 3
+NCX, NCY, KH, HAS_HULL, SKIP_STILL = 0, 1, 2, 3, 4
 N_GI = 8
 # ---- state int slots (s.si) ----------------------------------------------------------------
 N_LIVE, N_OVERFLOW, N_FLAG, N_NAN, MODE, N_CRUSH, N_REBUILD, N_PAIR_OVF = range(8)
@@ -107,6 +128,8 @@ FL_PX, FL_PY, FL_NX, FL_NY, FL_FZ = 0, 1, 2, 3, 4
 NFL = 5
 
 BIG = 1.0e30
+#: ``s.pe`` code of a neighbour pair whose bounding circles were apart (SAT axes are < 2048)
+PE_APART = 4095
 #: m/s; a contact whose tangential relative velocity exceeds this at the end of a step is
 #: sliding (dynamic friction next step), otherwise sticking (static friction)
 SLIDE_EPS = 2.0e-3
@@ -231,12 +254,15 @@ def cell_of(m: ti.template(), p):
 
 
 @ti.func
-def phase_predict_and_count(m: ti.template(), s: ti.template()):
+def phase_predict_and_count(m: ti.template(), s: ti.template(), serial: ti.template()):
     dt = m.prm[DT]
+    ti.loop_config(serialize=serial)
     for a in range(s.si[N_LIVE]):
-        for q in ti.static(range(6)):
-            s.P[0, a, q] = 0
-            s.P[1, a, q] = 0
+        # no contact touched the floe last step: its impulse totals are still zero
+        if s.ninc[a] != 0 or m.gi[SKIP_STILL] == 0:
+            for q in ti.static(range(6)):
+                s.P[0, a, q] = 0
+                s.P[1, a, q] = 0
         s.ninc[a] = 0
         s.cn[a] = 0
         v = s.v[a] + dt * m.inv_m[a] * s.f_ext[a]
@@ -244,7 +270,8 @@ def phase_predict_and_count(m: ti.template(), s: ti.template()):
         v, w = drag_update(m, s, a, v, w, dt)
         s.v0[a] = v
         s.w0[a] = w
-        floe_world(m, s, a)
+        if s.still[a] == 0 or m.gi[SKIP_STILL] == 0:
+            floe_world(m, s, a)
         if s.si[N_REBUILD] == 1:
             cx, cy = cell_of(m, s.x[a])
             c = cy * m.gi[NCX] + cx
@@ -253,8 +280,9 @@ def phase_predict_and_count(m: ti.template(), s: ti.template()):
 
 
 @ti.func
-def phase_row_scan(m: ti.template(), s: ti.template()):
+def phase_row_scan(m: ti.template(), s: ti.template(), serial: ti.template()):
     ncx = m.gi[NCX]
+    ti.loop_config(serialize=serial)
     for r in range(m.gi[NCY] * s.si[N_REBUILD]):
         acc = 0
         for cx in range(ncx):
@@ -277,8 +305,9 @@ def phase_global_scan_and_vessel_predict(m: ti.template(), s: ti.template()):
 
 
 @ti.func
-def phase_scatter(m: ti.template(), s: ti.template()):
+def phase_scatter(m: ti.template(), s: ti.template(), serial: ti.template()):
     ncx = m.gi[NCX]
+    ti.loop_config(serialize=serial)
     for a in range(s.si[N_LIVE] * s.si[N_REBUILD]):
         c = s.floe_cell[a]
         pos = s.row_total[c // ncx] + s.cell_start[c] + s.floe_slot[a]
@@ -657,15 +686,17 @@ def build_pair_list(m: ti.template(), s: ti.template(), a):
 
 
 @ti.func
-def phase_narrowphase(m: ti.template(), s: ti.template()):
+def phase_narrowphase(m: ti.template(), s: ti.template(), serial: ti.template()):
     margin = m.prm[MARGIN]
     L = m.prm[TANK_L]
     W = m.prm[TANK_W]
     H = s.hull_index
+    ti.loop_config(serialize=serial)
     for a in range(s.si[N_LIVE]):
         ca = m.nv[a]
         pa = s.x[a]
         ra = m.radius[a]
+        sa_still = s.still[a] * m.gi[SKIP_STILL]
         if s.si[N_REBUILD] == 1:
             build_pair_list(m, s, a)
         # candidates: the floe's pair list (d9 == 0), then the hull (d9 == 1)
@@ -678,23 +709,29 @@ def phase_narrowphase(m: ti.template(), s: ti.template()):
                 en = 1
             for q in range(st, en):
                 b = H
-                rb = m.prm[HULL_R]
+                cached = -1
+                skip = 0
                 if d9 == 0:
                     b = s.pl[a, q]
-                    rb = m.radius[b]
-                pb = s.x[b]
-                d = pb - pa
-                rr = ra + rb + margin
-                cached = -1
-                if d9 == 0:
                     cached = s.pe[a, q]
-                skip = 0
-                if d.dot(d) >= rr * rr:
-                    skip = 1
-                elif cached >= 0:
-                    cb0 = m.nv[b]
-                    if axis_separation(s, a, ca, b, cb0, cached) > margin:
+                    # separated last step and neither floe has moved since: still separated
+                    if cached >= 0 and sa_still == 1 and s.still[b] == 1:
                         skip = 1
+                if skip == 0:
+                    rb = m.prm[HULL_R]
+                    if d9 == 0:
+                        rb = m.radius[b]
+                    pb = s.x[b]
+                    d = pb - pa
+                    rr = ra + rb + margin
+                    if d.dot(d) >= rr * rr:
+                        skip = 1
+                        if d9 == 0:
+                            s.pe[a, q] = PE_APART
+                    elif 0 <= cached < PE_APART:
+                        cb0 = m.nv[b]
+                        if axis_separation(s, a, ca, b, cb0, cached) > margin:
+                            skip = 1
                 if skip == 0:
                     cb = 0
                     mus = m.prm[MUS_II]
@@ -832,26 +869,35 @@ def solve_contact(m: ti.template(), s: ti.template(), a, k, first, rd, wr):
 
 
 @ti.func
-def phase_solve(m: ti.template(), s: ti.template(), it0, chunk: ti.template()):
+def solve_pass(m: ti.template(), s: ti.template(), it, serial: ti.template()):
+    """Jacobi pass ``it`` over every contact (one task; reads buffer ``(it + 1) % 2``, adds
+    into buffer ``it % 2``)."""
+    first = it == 0
+    rd = (it + 1) % 2
+    wr = it % 2
+    ti.loop_config(serialize=serial)
+    for a in range(s.si[N_LIVE]):
+        for k in range(s.cn[a]):
+            solve_contact(m, s, a, k, first, rd, wr)
+
+
+@ti.func
+def phase_solve(m: ti.template(), s: ti.template(), it0, chunk: ti.template(),
+                serial: ti.template()):
     """Jacobi passes ``it0 .. it0 + chunk - 1`` (one parallel task each)."""
     for j in ti.static(range(chunk)):
-        it = it0 + j
-        first = it == 0
-        rd = (it + 1) % 2
-        wr = it % 2
-        for a in range(s.si[N_LIVE]):
-            for k in range(s.cn[a]):
-                solve_contact(m, s, a, k, first, rd, wr)
+        solve_pass(m, s, it0 + j, serial)
 
 
 # =============================================================================================
 # phase 4: integrate (floes, breaking flags, diagnostics; then the vessel)
 # =============================================================================================
 @ti.func
-def phase_integrate(m: ti.template(), s: ti.template(), buf):
+def phase_integrate(m: ti.template(), s: ti.template(), buf, serial: ti.template()):
     dt = m.prm[DT]
     nlive = s.si[N_LIVE]
     H = s.hull_index
+    ti.loop_config(serialize=serial)
     for a in range(ti.max(nlive, m.ncells_f[None])):
         if a < m.ncells_f[None]:
             s.cell_count[a] = 0
@@ -859,9 +905,13 @@ def phase_integrate(m: ti.template(), s: ti.template(), buf):
             v, w, vp, wp = body_velocity(m, s, a, buf)
             s.v[a] = v
             s.w[a] = w
-            xn = s.x[a] + dt * (v + vp)
+            x0 = s.x[a]
+            psi0 = s.psi[a]
+            xn = x0 + dt * (v + vp)
+            psin = psi0 + dt * (w + wp)
             s.x[a] = xn
-            s.psi[a] = s.psi[a] + dt * (w + wp)
+            s.psi[a] = psin
+            s.still[a] = 1 if (xn[0] == x0[0] and xn[1] == x0[1] and psin == psi0) else 0
             ti.atomic_max(s.dispmax[None], (xn - s.x_ref[a]).norm())
             spd = v.norm() + ti.abs(w) * m.radius[a]
             if not (spd == spd):
@@ -1041,54 +1091,94 @@ def phase_vessel(m: ti.template(), s: ti.template(), buf):
 # kernels
 # =============================================================================================
 @ti.kernel
-def k_pre(m: ti.template(), s: ti.template()):
+def k_pre(m: ti.template(), s: ti.template(), serial: ti.template()):
     """Phases 1-2 of a step (broadphase + narrowphase), one launch."""
-    phase_predict_and_count(m, s)
-    phase_row_scan(m, s)
+    phase_predict_and_count(m, s, serial)
+    phase_row_scan(m, s, serial)
     phase_global_scan_and_vessel_predict(m, s)
-    phase_scatter(m, s)
-    phase_narrowphase(m, s)
+    phase_scatter(m, s, serial)
+    phase_narrowphase(m, s, serial)
 
 
-#: Jacobi passes unrolled per solve launch (compile time grows ~1 s per copy).
+#: Jacobi passes unrolled per solve launch of the threaded path (compile time grows ~1 s per
+#: copy; a parallel pass needs its own top-level loop, so it cannot be a runtime loop).
 SOLVE_CHUNK = 5
 
 
-def k_step(m, s, iters: int):
-    """One full time step: ``2 + iters / SOLVE_CHUNK`` launches (one fused kernel with the
-    passes unrolled compiles in ~1 s per pass, too slow)."""
-    k_pre(m, s)
+def k_step(m, s, iters: int, serial: bool = False):
+    """One full time step on the threaded path: ``2 + iters / SOLVE_CHUNK`` launches and
+    ``iters + 5`` parallel loops (one fused kernel with the passes unrolled compiles in ~1 s
+    per pass, too slow). ``serial=True`` runs the same loops on one thread (profiling)."""
+    k_pre(m, s, serial)
     for it0 in range(0, iters, SOLVE_CHUNK):
-        k_solve(m, s, it0, min(SOLVE_CHUNK, iters - it0))
-    k_integrate(m, s, iters % 2)
+        k_solve(m, s, it0, min(SOLVE_CHUNK, iters - it0), serial)
+    k_integrate(m, s, iters % 2, serial)
 
 
 @ti.kernel
-def k_broadphase(m: ti.template(), s: ti.template()):
+def k_advance_serial(m: ti.template(), s: ti.template(), nsteps: ti.i32, iters: ti.i32,
+                     stop_on_flag: ti.i32) -> ti.i32:
+    """Up to ``nsteps`` whole time steps in one launch, every phase on one thread.
+
+    The phases, their order and their arithmetic are those of :func:`k_step` (the Jacobi
+    passes become a runtime loop, so this compiles once whatever ``iters``); the fixed-point
+    reductions make the result bit-identical to the threaded path. With ``stop_on_flag``
+    the launch returns after the first step that flags a floe for breaking, so that the host
+    splits it before the next step. Returns the number of steps done.
+
+    Why one thread: on a small CPU a parallel loop costs 15-40 us to dispatch and to join,
+    and the woken worker threads often start late; a step has ``iters + 5`` such loops. On
+    the 2-core reference machine this path was faster than the threaded one from 1k to 64k
+    floes.
+    """
+    done = 0
+    stop = 0
+    ti.loop_config(serialize=True)
+    for _ in range(nsteps):
+        if stop == 0:
+            phase_predict_and_count(m, s, True)
+            phase_row_scan(m, s, True)
+            phase_global_scan_and_vessel_predict(m, s)
+            phase_scatter(m, s, True)
+            phase_narrowphase(m, s, True)
+            for it in range(iters):
+                solve_pass(m, s, it, True)
+            buf = (iters + 1) % 2
+            phase_integrate(m, s, buf, True)
+            phase_vessel(m, s, buf)
+            done += 1
+            if stop_on_flag != 0 and s.si[N_FLAG] > 0:
+                stop = 1
+    return done
+
+
+@ti.kernel
+def k_broadphase(m: ti.template(), s: ti.template(), serial: ti.template()):
     """Phase 1 alone (profiling and tests)."""
-    phase_predict_and_count(m, s)
-    phase_row_scan(m, s)
+    phase_predict_and_count(m, s, serial)
+    phase_row_scan(m, s, serial)
     phase_global_scan_and_vessel_predict(m, s)
-    phase_scatter(m, s)
+    phase_scatter(m, s, serial)
 
 
 @ti.kernel
-def k_narrowphase(m: ti.template(), s: ti.template()):
+def k_narrowphase(m: ti.template(), s: ti.template(), serial: ti.template()):
     """Phase 2 alone (profiling and tests)."""
-    phase_narrowphase(m, s)
+    phase_narrowphase(m, s, serial)
 
 
 @ti.kernel
-def k_solve(m: ti.template(), s: ti.template(), it0: ti.i32, chunk: ti.template()):
+def k_solve(m: ti.template(), s: ti.template(), it0: ti.i32, chunk: ti.template(),
+            serial: ti.template()):
     """Phase 3: Jacobi passes it0 .. it0 + chunk - 1."""
-    phase_solve(m, s, it0, chunk)
+    phase_solve(m, s, it0, chunk, serial)
 
 
 @ti.kernel
-def k_integrate(m: ti.template(), s: ti.template(), parity: ti.i32):
+def k_integrate(m: ti.template(), s: ti.template(), parity: ti.i32, serial: ti.template()):
     """Phase 4 (the impulse totals are in buffer ``(iters - 1) % 2``; pass ``iters % 2``)."""
     buf = 1 - parity
-    phase_integrate(m, s, buf)
+    phase_integrate(m, s, buf, serial)
     phase_vessel(m, s, buf)
 
 
@@ -1181,6 +1271,7 @@ def k_write_floe(m: ti.template(), s: ti.template(), a: ti.i32,
         m.verts[a, k] = ti.Vector([verts[k, 0], verts[k, 1]])
         m.nrm[a, k] = ti.Vector([nrm[k, 0], nrm[k, 1]])
     m.nv[a] = nv
+    s.still[a] = 0
     m.mass[a] = props[0]
     m.inv_m[a] = props[1]
     m.inertia[a] = props[2]

@@ -132,6 +132,9 @@ class State:
         self.hull_index = C
         self.x = ti.Vector.field(2, float, shape=NB)
         self.psi = ti.field(float, shape=NB)
+        #: 1 when the last integration left the body's pose bit-for-bit unchanged (its world
+        #: vertices stay valid; see :mod:`taichi_ice.kernels`, "Still floes")
+        self.still = ti.field(ti.i32, shape=NB)
         self.v = ti.Vector.field(2, float, shape=NB)
         self.w = ti.field(float, shape=NB)
         self.v0 = ti.Vector.field(2, float, shape=NB)

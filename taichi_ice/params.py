@@ -195,6 +195,12 @@ class SolverParams:
     max_speed : m/s, > 0; a faster floe or vessel raises SolverDivergedError
     breaking : bool; enable flexural failure (it is also off when flexural_strength is huge)
     max_splits_per_step : [0, 4096]; flagged floes processed per step
+    cpu_parallel : bool; on the CPU, run every phase as a parallel loop on Taichi's thread
+        pool (``iters + 5`` loops and 4 launches per step). Default False: one thread runs
+        whole control periods in one launch (:func:`taichi_ice.kernels.k_advance_serial`),
+        which on the 2-core reference machine was faster at every size from 1k to 64k floes
+        (2 to 9 times). Results are bit-identical either way. Ignored on the GPU (always
+        parallel).
     arch, precision : informative (the runtime is fixed by :func:`taichi_ice.init`)
     """
 
@@ -211,6 +217,7 @@ class SolverParams:
     max_speed: float = 50.0
     breaking: bool = True
     max_splits_per_step: int = 64
+    cpu_parallel: bool = False
     arch: str = "cpu"
     precision: str = "f64"
 
@@ -229,6 +236,10 @@ class SolverParams:
         _check("solver.restitution_threshold", self.restitution_threshold, 0.0)
         _check("solver.max_speed", self.max_speed, 0.0, lo_open=True)
         _check("solver.max_splits_per_step", self.max_splits_per_step, 0, 4096)
+        if not isinstance(self.cpu_parallel, (bool, np.bool_)):
+            raise ValueError(f"solver.cpu_parallel={self.cpu_parallel!r}: must be true or "
+                             "false")
+        object.__setattr__(self, "cpu_parallel", bool(self.cpu_parallel))
         if self.arch not in ("cpu", "gpu"):
             raise ValueError(f"solver.arch={self.arch!r}: allowed 'cpu' or 'gpu'")
         if self.precision not in ("f64", "f32"):

@@ -66,8 +66,10 @@ def init(arch: str = "cpu", precision: str = "f64", *, cpu_threads: int | None =
                 f"precision={_STATE['precision']!r}; pass force=True to re-initialise")
         ti.reset()
     fp = ti.f64 if precision == "f64" else ti.f32
+    # fast_math off: no re-association or fused multiply-add contraction, so that the
+    # one-thread and the threaded kernels (compiled differently) agree bit for bit
     kw = dict(default_fp=fp, default_ip=ti.i32, debug=debug, offline_cache=True,
-              log_level=ti.WARN)
+              fast_math=False, log_level=ti.WARN)
     if arch == "cpu":
         if cpu_threads is not None:
             kw["cpu_max_num_threads"] = int(cpu_threads)

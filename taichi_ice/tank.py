@@ -20,6 +20,7 @@ import numpy as np
 import taichi as ti
 
 from . import kernels as K
+from . import runtime
 from .model import Model, State, edge_normals, floe_mass_properties, grid_shape
 from .params import (
     FrictionParams,
@@ -34,6 +35,8 @@ from .runtime import SolverDivergedError, _require, runtime_token
 __all__ = ["IceTank", "AdvanceResult", "BreakEvent", "VESSEL_MODES"]
 
 VESSEL_MODES = ("towing", "free_running", "dp")
+#: most steps per launch on the serial path (a launch cannot be interrupted by Ctrl-C)
+SERIAL_CHUNK = 100
 
 
 @dataclass
@@ -257,6 +260,7 @@ class IceTank:
         m.prm.from_numpy(prm)
         m.gi[K.KH] = kh
         m.gi[K.HAS_HULL] = 1 if self.has_hull else 0
+        m.gi[K.SKIP_STILL] = 1
         # ---- fill the state ----
         NB = cap + 1
         x = np.zeros((NB, 2))
@@ -271,6 +275,10 @@ class IceTank:
         for f in (s.w, s.w0, s.t_ext):
             f.from_numpy(np.zeros(NB))
         s.si.from_numpy(np.zeros(K.N_SI, dtype=np.int32))
+        # (the fields may come from the pool: clear what the still-floe skips rely on)
+        s.P.fill(0)
+        s.ninc.fill(0)
+        s.still.fill(0)
         s.si[K.N_LIVE] = n0
         s.si[K.MODE] = K.MODE_TOWING
         s.si[K.N_REBUILD] = 1
@@ -415,22 +423,42 @@ class IceTank:
                     cap=rec[:, K.CAP], vertical_factor=rec[:, K.VZ])
 
     # ------------------------------------------------------------------ stepping
+    @property
+    def execution(self) -> str:
+        """How a step runs: ``"gpu"``, ``"cpu-threaded"`` (``solver.cpu_parallel``) or
+        ``"cpu-serial"`` (the default on the CPU: whole periods in one launch)."""
+        if runtime.arch() == "gpu":
+            return "gpu"
+        return "cpu-threaded" if self.solver.cpu_parallel else "cpu-serial"
+
+    def _break_after_step(self) -> bool:
+        return math.isfinite(self.bending_capacity) and self.auto_break
+
+    def _after_steps(self, n: int) -> None:
+        self.step_count += n
+        self.t = self.step_count * self.solver.dt
+        if self._break_after_step():
+            tb = time.perf_counter()
+            self._process_breaks()
+            self.phase_s["breaking"] += time.perf_counter() - tb
+
     def step(self) -> None:
         """One dt step (all phases)."""
         it = self.solver.iterations
+        serial = self.execution == "cpu-serial"
         if self.profile:
             t0 = time.perf_counter()
-            K.k_broadphase(self.m, self.s)
+            K.k_broadphase(self.m, self.s, serial)
             ti.sync()
             t1 = time.perf_counter()
-            K.k_narrowphase(self.m, self.s)
+            K.k_narrowphase(self.m, self.s, serial)
             ti.sync()
             t2 = time.perf_counter()
             for it0 in range(0, it, K.SOLVE_CHUNK):
-                K.k_solve(self.m, self.s, it0, min(K.SOLVE_CHUNK, it - it0))
+                K.k_solve(self.m, self.s, it0, min(K.SOLVE_CHUNK, it - it0), serial)
             ti.sync()
             t3 = time.perf_counter()
-            K.k_integrate(self.m, self.s, it % 2)
+            K.k_integrate(self.m, self.s, it % 2, serial)
             ti.sync()
             t4 = time.perf_counter()
             ph = self.phase_s
@@ -438,14 +466,27 @@ class IceTank:
             ph["narrowphase"] += t2 - t1
             ph["solve"] += t3 - t2
             ph["integrate"] += t4 - t3
+        elif serial:
+            K.k_advance_serial(self.m, self.s, 1, it, 0)
         else:
             K.k_step(self.m, self.s, it)
-        self.step_count += 1
-        self.t = self.step_count * self.solver.dt
-        if math.isfinite(self.bending_capacity) and self.auto_break:
-            tb = time.perf_counter()
-            self._process_breaks()
-            self.phase_s["breaking"] += time.perf_counter() - tb
+        self._after_steps(1)
+
+    def _run_steps(self, n_steps: int) -> None:
+        """``n_steps`` steps; on the serial path in launches of up to :data:`SERIAL_CHUNK`
+        steps, each ending early after a step that flags a floe for breaking."""
+        if self.profile or self.execution != "cpu-serial":
+            for _ in range(n_steps):
+                self.step()
+            return
+        it = self.solver.iterations
+        left = n_steps
+        while left > 0:
+            stop = self._break_after_step()
+            done = int(K.k_advance_serial(self.m, self.s, min(left, SERIAL_CHUNK), it,
+                                          1 if stop else 0))
+            left -= done
+            self._after_steps(done)
 
     def advance(self, duration: float, tau_b=None, towing_velocity_t=None) -> AdvanceResult:
         """Advance by ``duration`` (an integer number of dt steps) and report the period.
@@ -488,8 +529,7 @@ class IceTank:
         K.k_reset_period(s)
         nb0 = len(self.break_events)
         t0 = time.perf_counter()
-        for _ in range(n_steps):
-            self.step()
+        self._run_steps(n_steps)
         ti.sync()
         wall = time.perf_counter() - t0
         hacc = s.hacc.to_numpy().astype(np.float64)

@@ -57,7 +57,8 @@ def test_packed_field_stirred_no_energy_gain():
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_grid_equals_brute_force(seed):
+@pytest.mark.parametrize("serial", [True, False], ids=["serial", "threaded"])
+def test_grid_equals_brute_force(seed, serial):
     """Random overlapping scenes: the grid finds exactly the brute-force candidate pairs."""
     import taichi as ti
 
@@ -69,7 +70,7 @@ def test_grid_equals_brute_force(seed):
                             angle=rng.uniform(0, 6.3, n), thickness=f.thickness))
     tank = IceTank(f2, None, tank=TankParams(10.0, 5.0))
     tank.s.si[K.N_REBUILD] = 1
-    K.k_broadphase(tank.m, tank.s)
+    K.k_broadphase(tank.m, tank.s, serial)
     out_g = ti.field(ti.i32, shape=tank.capacity)
     out_b = ti.field(ti.i32, shape=tank.capacity)
     tg = K.k_grid_pairs(tank.m, tank.s, out_g)
@@ -79,7 +80,8 @@ def test_grid_equals_brute_force(seed):
     tank.close()
 
 
-def _tow_run():
+def _tow_run(cpu_parallel=False, flexural_strength=None, with_stats=False, skip_still=True):
+    from taichi_ice import SolverParams
     from taichi_ice.bench import remove_overlapping_floes
     from taichi_ice.hull import drillship_hull
 
@@ -88,12 +90,43 @@ def _tow_run():
     eta = np.array([3.8, -2.5, 0.0])
     poly = hull.vertices_b + eta[:2]
     f = remove_overlapping_floes(f, poly, margin=0.01)
-    tank = IceTank(f, hull, tank=TankParams(14.0, 5.0))
+    ice = IceParams() if flexural_strength is None else \
+        IceParams(flexural_strength=flexural_strength)
+    tank = IceTank(f, hull, tank=TankParams(14.0, 5.0), ice=ice,
+                   solver=SolverParams(cpu_parallel=cpu_parallel))
+    if not skip_still:
+        tank.m.gi[K.SKIP_STILL] = 0
     tank.reset_vessel(eta, [0.3, 0.0, 0.0], mode="towing")
-    loads = [tank.advance(0.5).tau_ice_b for _ in range(4)]
+    res = [tank.advance(0.5) for _ in range(4)]
+    loads = [r.tau_ice_b for r in res]
     snap = tank.snapshot()
+    stats = dict(execution=tank.execution, steps=tank.step_count,
+                 splits=sum(r.splits for r in res), n_floes=tank.n_floes)
     tank.close()
+    if with_stats:
+        return snap, np.array(loads), stats
     return snap, np.array(loads)
+
+
+@pytest.mark.parametrize("flexural_strength", [None, 6.0e3],
+                         ids=["no-breaking", "thin-ice-breaking"])
+def test_serial_path_equals_threaded_path(flexural_strength):
+    """The one-thread path (whole periods in one launch, the CPU default) and the threaded
+    path (one parallel loop per phase) compute the same arithmetic with order-free
+    fixed-point reductions: bit-identical poses, velocities and hull loads. The weak-ice case
+    also checks that the serial launch stops after a step that flags a floe, so the splits
+    (and thus the floe count) are the same as when the host checks after every step."""
+    s1, l1, st1 = _tow_run(False, flexural_strength, with_stats=True)
+    s2, l2, st2 = _tow_run(True, flexural_strength, with_stats=True)
+    assert (st1["execution"], st2["execution"]) == ("cpu-serial", "cpu-threaded")
+    assert st1["steps"] == st2["steps"] == 200
+    assert np.abs(l1).max() > 0.0
+    if flexural_strength is not None:
+        assert st1["splits"] > 0
+    assert (st1["splits"], st1["n_floes"]) == (st2["splits"], st2["n_floes"])
+    for k in ("position_t", "angle", "velocity_t", "omega"):
+        assert np.array_equal(s1[k], s2[k]), k
+    assert np.array_equal(l1, l2)
 
 
 def test_determinism_two_runs_identical():
@@ -103,3 +136,23 @@ def test_determinism_two_runs_identical():
     for k in ("position_t", "angle", "velocity_t", "omega"):
         assert np.array_equal(s1[k], s2[k]), k
     assert np.array_equal(l1, l2)
+
+
+@pytest.mark.parametrize("flexural_strength", [None, 6.0e3],
+                         ids=["no-breaking", "thin-ice-breaking"])
+def test_still_floe_skips_are_exact(flexural_strength):
+    """Floes whose pose the last step left bit-for-bit unchanged keep their world vertices,
+    untouched floes skip clearing their (zero) impulse totals, and a neighbour pair found
+    separated last step is skipped while neither floe moves. These are exact shortcuts: the
+    run with them equals the run without them bit for bit, with the hull pushing ice (moving
+    and resting floes side by side) and with floes breaking (new floes, rebuilt lists)."""
+    s1, l1, st1 = _tow_run(False, flexural_strength, with_stats=True)
+    s2, l2, st2 = _tow_run(False, flexural_strength, with_stats=True, skip_still=False)
+    assert np.abs(l1).max() > 0.0
+    assert (st1["splits"], st1["n_floes"]) == (st2["splits"], st2["n_floes"])
+    for k in ("position_t", "angle", "velocity_t", "omega"):
+        assert np.array_equal(s1[k], s2[k]), k
+    assert np.array_equal(l1, l2)
+    # the shortcut did apply: most of the field never moved
+    v = np.linalg.norm(s1["velocity_t"], axis=1)
+    assert np.count_nonzero(v == 0.0) > 0.5 * v.size
