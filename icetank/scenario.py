@@ -237,8 +237,8 @@ class Solver:
     )
     cpu_parallel: bool = spec(
         False, doc="CPU only: one parallel loop per solver phase on all cores instead of whole "
-        "control periods on one thread (slower on the 2-core reference machine at every size; "
-        "for many-core machines; the results are bit-identical)")
+        "control periods on one thread (slower on the 2-core reference machine except for very "
+        "large fields where every floe moves; the results are bit-identical)")
 
 
 @dataclass(frozen=True)

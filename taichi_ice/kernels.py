@@ -10,8 +10,9 @@ arithmetic and bit-identical results (``fast_math`` is off, see :mod:`taichi_ice
 * **one parallel loop per phase** (:func:`k_step`; the GPU, or ``solver.cpu_parallel`` on the
   CPU): ``iterations + 5`` top-level loops in 4 launches per step. On the 2-core reference
   machine each parallel loop costs 15-40 us to dispatch and join and the worker threads wake
-  late: this path was slower than the one-thread path at every size measured (1k-64k
-  floes). It is the GPU's path, and the CPU's on machines where threads are cheap.
+  late: on the benchmark scene this path was slower than the one-thread path at every size
+  measured (1k-64k floes); only a fully active 64k field ran faster threaded. It is the
+  GPU's path, and the CPU's on machines where threads are cheap.
 
 Still floes
 -----------
@@ -1128,8 +1129,8 @@ def k_advance_serial(m: ti.template(), s: ti.template(), nsteps: ti.i32, iters: 
 
     Why one thread: on a small CPU a parallel loop costs 15-40 us to dispatch and to join,
     and the woken worker threads often start late; a step has ``iters + 5`` such loops. On
-    the 2-core reference machine this path was faster than the threaded one from 1k to 64k
-    floes.
+    the 2-core reference machine this path was faster than the threaded one on the benchmark
+    scene from 1k to 64k floes.
     """
     done = 0
     stop = 0

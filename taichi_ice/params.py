@@ -198,8 +198,9 @@ class SolverParams:
     cpu_parallel : bool; on the CPU, run every phase as a parallel loop on Taichi's thread
         pool (``iters + 5`` loops and 4 launches per step). Default False: one thread runs
         whole control periods in one launch (:func:`taichi_ice.kernels.k_advance_serial`),
-        which on the 2-core reference machine was faster at every size from 1k to 64k floes
-        (2 to 9 times). Results are bit-identical either way. Ignored on the GPU (always
+        which on the 2-core reference machine was faster on the benchmark scene at every size
+        from 1k to 64k floes (1.5 to 5 times; only a fully active 64k field ran 1.4 times
+        faster threaded). Results are bit-identical either way. Ignored on the GPU (always
         parallel).
     arch, precision : informative (the runtime is fixed by :func:`taichi_ice.init`)
     """
