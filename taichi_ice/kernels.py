@@ -131,6 +131,9 @@ NFL = 5
 BIG = 1.0e30
 #: ``s.pe`` code of a neighbour pair whose bounding circles were apart (SAT axes are < 2048)
 PE_APART = 4095
+#: m; a pair is skipped on the motion bound only with this much to spare over the margin
+#: (far above the rounding of the bound in f32 or f64)
+MOTION_SAFETY = 5.0e-5
 #: m/s; a contact whose tangential relative velocity exceeds this at the end of a step is
 #: sliding (dynamic friction next step), otherwise sticking (static friction)
 SLIDE_EPS = 2.0e-3
@@ -274,6 +277,9 @@ def phase_predict_and_count(m: ti.template(), s: ti.template(), serial: ti.templ
         if s.still[a] == 0 or m.gi[SKIP_STILL] == 0:
             floe_world(m, s, a)
         if s.si[N_REBUILD] == 1:
+            # the lists are rebuilt this step (every cached pair forgotten): restart the sums
+            s.dacc[a] = 0.0
+            s.racc[a] = 0.0
             cx, cy = cell_of(m, s.x[a])
             c = cy * m.gi[NCX] + cx
             s.floe_cell[a] = c
@@ -432,8 +438,9 @@ def polygon_contact(s: ti.template(), A, ca, B, cb, margin):
     midway between the incident vertex and the reference face, signed separations (< 0 is
     penetration), and the index of the edge of B involved (reference edge when B is the
     reference, incident edge otherwise), the separating axis found (edge of A, or 1024 +
-    edge of B; -1 when the polygons are within the margin; cached for the next step) and a
-    feature id (reference side and edges; the warm-starting key).
+    edge of B; -1 when the polygons are within the margin; cached for the next step), a
+    feature id (reference side and edges; the warm-starting key) and the separation along
+    that axis (> margin when ``axis >= 0``).
     """
     cnt = 0
     n = ti.Vector([0.0, 0.0])
@@ -446,9 +453,11 @@ def polygon_contact(s: ti.template(), A, ca, B, cb, margin):
     feat = 0
     ea, sa = max_separation(s, A, ca, B, cb, margin)
     axis = ea
+    sep_axis = sa
     if sa <= margin:
         eb, sb = max_separation(s, B, cb, A, ca, margin)
         axis = 1024 + eb
+        sep_axis = sb
         if sb <= margin:
             axis = -1
             n1 = ti.Vector([0.0, 0.0])
@@ -466,7 +475,7 @@ def polygon_contact(s: ti.template(), A, ca, B, cb, margin):
                 feat = ea * 32 + inc
             p1 = p1 - 0.5 * s1 * n1
             p2 = p2 - 0.5 * s2 * n1
-    return cnt, n, p1, s1, p2, s2, ref_a, edge_b, axis, feat
+    return cnt, n, p1, s1, p2, s2, ref_a, edge_b, axis, feat, sep_axis
 
 
 @ti.func
@@ -718,6 +727,21 @@ def phase_narrowphase(m: ti.template(), s: ti.template(), serial: ti.template())
                     # separated last step and neither floe has moved since: still separated
                     if cached >= 0 and sa_still == 1 and s.still[b] == 1:
                         skip = 1
+                    elif cached >= 0 and m.gi[SKIP_STILL] == 1:
+                        # motion bound: since the pair was found separated by ps[0], the
+                        # separation tested (circle gap or SAT axis) fell by at most
+                        # dD + dR * L (points move <= |dx| + r |dpsi|; the axis turns by dpsi
+                        # with a lever <= L); while that leaves it above the margin, the
+                        # test would skip the pair again
+                        rec = s.ps[a, q]
+                        dD = s.dacc[a] + s.dacc[b] - rec[1]
+                        bound = rec[0] - dD
+                        if cached < PE_APART:
+                            lever = rec[3] + ra + m.radius[b] + dD
+                            bound -= (s.racc[a] + s.racc[b] - rec[2]) * lever
+                        if bound > margin + MOTION_SAFETY:
+                            skip = 1
+                dd = 0.0  # squared centre distance (when evaluated)
                 if skip == 0:
                     rb = m.prm[HULL_R]
                     if d9 == 0:
@@ -725,14 +749,21 @@ def phase_narrowphase(m: ti.template(), s: ti.template(), serial: ti.template())
                     pb = s.x[b]
                     d = pb - pa
                     rr = ra + rb + margin
-                    if d.dot(d) >= rr * rr:
+                    dd = d.dot(d)
+                    if dd >= rr * rr:
                         skip = 1
                         if d9 == 0:
                             s.pe[a, q] = PE_APART
+                            dn = d.norm()
+                            s.ps[a, q] = ti.Vector([dn - ra - rb, s.dacc[a] + s.dacc[b],
+                                                    s.racc[a] + s.racc[b], dn])
                     elif 0 <= cached < PE_APART:
                         cb0 = m.nv[b]
-                        if axis_separation(s, a, ca, b, cb0, cached) > margin:
+                        sax = axis_separation(s, a, ca, b, cb0, cached)
+                        if sax > margin:
                             skip = 1
+                            s.ps[a, q] = ti.Vector([sax, s.dacc[a] + s.dacc[b],
+                                                    s.racc[a] + s.racc[b], ti.sqrt(dd)])
                 if skip == 0:
                     cb = 0
                     mus = m.prm[MUS_II]
@@ -743,10 +774,13 @@ def phase_narrowphase(m: ti.template(), s: ti.template(), serial: ti.template())
                         mud = m.prm[MUD_IV]
                     else:
                         cb = m.nv[b]
-                    cnt, n, p1, s1, p2, s2, refa, eb, axis, feat = polygon_contact(
+                    cnt, n, p1, s1, p2, s2, refa, eb, axis, feat, sax = polygon_contact(
                         s, a, ca, b, cb, margin)
                     if d9 == 0:
                         s.pe[a, q] = axis
+                        if axis >= 0:
+                            s.ps[a, q] = ti.Vector([sax, s.dacc[a] + s.dacc[b],
+                                                    s.racc[a] + s.racc[b], ti.sqrt(dd)])
                     sa = 1.0
                     sc = 0.0
                     if b == H:
@@ -913,6 +947,9 @@ def phase_integrate(m: ti.template(), s: ti.template(), buf, serial: ti.template
             s.x[a] = xn
             s.psi[a] = psin
             s.still[a] = 1 if (xn[0] == x0[0] and xn[1] == x0[1] and psin == psi0) else 0
+            dpsi = ti.abs(psin - psi0)
+            s.dacc[a] += (xn - x0).norm() + m.radius[a] * dpsi
+            s.racc[a] += dpsi
             ti.atomic_max(s.dispmax[None], (xn - s.x_ref[a]).norm())
             spd = v.norm() + ti.abs(w) * m.radius[a]
             if not (spd == spd):

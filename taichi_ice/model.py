@@ -150,6 +150,13 @@ class State:
         self.pl = ti.field(ti.i32, shape=(C, int(max_pairs)))  # neighbour lists (b > a)
         self.pn = ti.field(ti.i32, shape=C)
         self.pe = ti.field(ti.i32, shape=(C, int(max_pairs)))  # cached separating axis
+        #: per neighbour pair, at its last evaluation: [separation, dacc_a + dacc_b,
+        #: racc_a + racc_b, centre distance] (the motion-bound skip, see kernels)
+        self.ps = ti.Vector.field(4, float, shape=(C, int(max_pairs)))
+        #: per body, since the last neighbour-list build: sum of |dx| + radius |dpsi| over the
+        #: steps (dacc, m) and sum of |dpsi| (racc, rad)
+        self.dacc = ti.field(float, shape=NB)
+        self.racc = ti.field(float, shape=NB)
         self.x_ref = ti.Vector.field(2, float, shape=NB)
         self.dispmax = ti.field(float, shape=())
         self.cb = ti.field(ti.i32, shape=(C, int(max_contacts)))

@@ -279,6 +279,8 @@ class IceTank:
         s.P.fill(0)
         s.ninc.fill(0)
         s.still.fill(0)
+        s.dacc.fill(0.0)
+        s.racc.fill(0.0)
         s.si[K.N_LIVE] = n0
         s.si[K.MODE] = K.MODE_TOWING
         s.si[K.N_REBUILD] = 1

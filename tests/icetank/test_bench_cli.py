@@ -21,11 +21,11 @@ def test_sweep_figures_are_consistent(capsys):
     come from the same wall time, so RTF * cost * floes = dt exactly (to round-off), and the
     printed spread is max/min of the printed costs."""
     dt = 0.01
-    assert main(["bench", "--sweep", "150,300", "--seconds", "0.3", "--dt", str(dt),
+    assert main(["bench", "--sweep", "300,400", "--seconds", "0.3", "--dt", str(dt),
                  "--json"]) == 0
     d = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     rows = d["sweep"]
-    assert [r["requested"] for r in rows] == [150, 300]
+    assert [r["requested"] for r in rows] == [300, 400]
     for r in rows:
         # floes overlapping the hull's start pose are removed: a few at most
         assert 0.9 * r["requested"] <= r["floes"] <= r["requested"]

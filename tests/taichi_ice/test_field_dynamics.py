@@ -156,3 +156,30 @@ def test_still_floe_skips_are_exact(flexural_strength):
     # the shortcut did apply: most of the field never moved
     v = np.linalg.norm(s1["velocity_t"], axis=1)
     assert np.count_nonzero(v == 0.0) > 0.5 * v.size
+
+
+def _stirred_run(skip_still, steps=150):
+    f = packed_field(seed=4)
+    tank = IceTank(f, None, tank=TankParams(10.0, 5.0), ice=IceParams(restitution=0.1))
+    if not skip_still:
+        tank.m.gi[K.SKIP_STILL] = 0
+    rng = np.random.default_rng(3)
+    n = f.n_floes
+    tank.set_floe_velocity(rng.normal(0, 0.05, (n, 2)), rng.normal(0, 0.3, n))
+    res = tank.advance(steps * tank.solver.dt)
+    snap = tank.snapshot()
+    tank.close()
+    return snap, res
+
+
+def test_motion_bound_skip_is_exact_in_a_moving_field():
+    """Every floe translating and spinning in a packed field: pairs skipped on the motion
+    bound (separation at the last test minus the largest possible approach since) are exactly
+    the pairs the full test would have found separated, so the run equals the run without
+    any shortcut bit for bit. A too-optimistic bound would miss a contact and change it."""
+    s1, r1 = _stirred_run(True)
+    s2, r2 = _stirred_run(False)
+    assert r1.kinetic_energy_ice > 0.0
+    for k in ("position_t", "angle", "velocity_t", "omega"):
+        assert np.array_equal(s1[k], s2[k]), k
+    assert r1.max_penetration == r2.max_penetration
