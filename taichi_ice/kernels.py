@@ -21,8 +21,19 @@ integration left the pose bit-for-bit unchanged): their world vertices are kept,
 no contact touched (``ninc == 0``) keeps its impulse totals, which are still zero, and a
 neighbour pair found separated last step (``s.pe`` holds the separating axis, or
 :data:`PE_APART` for bounding circles apart) is skipped while neither floe moves. In a managed
-ice field most floes rest, so a step costs mostly what the moving floes cost. The results are
-bit-identical with the shortcuts off (``m.gi[SKIP_STILL] = 0``; a test compares the two).
+ice field most floes rest, so a step costs mostly what the moving floes cost.
+
+For floes that do move, a pair found separated is skipped on a conservative motion bound:
+``s.ps[a, q]`` keeps the separation tested (the bounding-circle gap, or the SAT separation
+along the cached axis), and the floes' motion sums at that time; each step adds
+``|dx| + radius |dpsi|`` to ``s.dacc`` and ``|dpsi|`` to ``s.racc``. The tested separation can
+have fallen by at most ``dD + dR * lever`` since (a point moves by at most ``|dx| + r |dpsi|``,
+an edge normal turns by ``dpsi`` over a lever ``<= distance + r_a + r_b + dD``; the circle gap
+only by ``dD``), so while that leaves more than ``margin + MOTION_SAFETY`` the full test would
+skip the pair too. The sums restart at every neighbour-list rebuild.
+
+The results are bit-identical with all these shortcuts off (``m.gi[SKIP_STILL] = 0``; tests
+compare the two, in a towing run and in a field where every floe moves).
 
 1. **broadphase** -- per floe: water drag and external load are applied to the velocity
    (semi-analytically, see :func:`drag_update`), the floe is binned into a uniform grid
