@@ -131,6 +131,12 @@ N_CTRL = 8
 # ---- hull load accumulators (s.hacc, reset per advance) ------------------------------------
 H_ICE, H_ABS, H_HYD, H_CAR, H_NSTEP, H_NUPREV = 0, 3, 6, 9, 12, 13
 N_HACC = 16
+# ---- period report (s.rep, written by k_report) ----------------------------------------
+R_HACC = 0
+R_SI = R_HACC + N_HACC
+R_SD = R_SI + N_SI
+R_X, R_Y, R_PSI, R_VX, R_VY, R_W, R_KE = range(R_SD + N_SD, R_SD + N_SD + 7)
+N_REP = R_KE + 1
 # ---- contact record (s.cf[a, k] vector) ----------------------------------------------------
 NX, NY, RAX, RAY, RBX, RBY, SEP, LN, LT, LP, KN, KT, TGT, DN, DTG, DP = range(16)
 MUS, MUD, CAP, VZ, PX, PY, FR, FAX, FAY, FBX, FBY = range(16, 27)
@@ -1173,7 +1179,8 @@ def k_advance_serial(m: ti.template(), s: ti.template(), nsteps: ti.i32, iters: 
     passes become a runtime loop, so this compiles once whatever ``iters``); the fixed-point
     reductions make the result bit-identical to the threaded path. With ``stop_on_flag``
     the launch returns after the first step that flags a floe for breaking, so that the host
-    splits it before the next step. Returns the number of steps done.
+    splits it before the next step. Returns ``2 * steps_done + flagged`` (``flagged``: a floe
+    is waiting to be split), so that the host reads nothing else.
 
     Why one thread: on a small CPU a parallel loop costs 15-40 us to dispatch and to join,
     and the woken worker threads often start late; a step has ``iters + 5`` such loops. On
@@ -1198,7 +1205,10 @@ def k_advance_serial(m: ti.template(), s: ti.template(), nsteps: ti.i32, iters: 
             done += 1
             if stop_on_flag != 0 and s.si[N_FLAG] > 0:
                 stop = 1
-    return done
+    flagged = 0
+    if s.si[N_FLAG] > 0:
+        flagged = 1
+    return 2 * done + flagged
 
 
 @ti.kernel
@@ -1232,14 +1242,49 @@ def k_integrate(m: ti.template(), s: ti.template(), parity: ti.i32, serial: ti.t
 
 
 @ti.kernel
-def k_reset_period(s: ti.template()):
-    """Clear the per-advance accumulators (keeps the previous nu for the carriage)."""
+def k_begin_period(s: ti.template(), tau_x: float, tau_y: float, tau_n: float, tow_x: float,
+                   tow_y: float, tow_r: float):
+    """Set the period's vessel inputs and clear the per-period accumulators (one launch)."""
+    s.ctrl[TAU_X] = tau_x
+    s.ctrl[TAU_Y] = tau_y
+    s.ctrl[TAU_N] = tau_n
+    s.ctrl[TOW_X] = tow_x
+    s.ctrl[TOW_Y] = tow_y
+    s.ctrl[TOW_R] = tow_r
     for q in range(H_NUPREV):
         s.hacc[q] = 0.0
     for q in range(N_SD):
         s.sd[q] = 0.0
     s.si[N_CRUSH] = 0
     s.si[N_OVERFLOW] = 0
+
+
+@ti.kernel
+def k_report(m: ti.template(), s: ti.template()):
+    """Pack what a period reports into ``s.rep`` (one launch and one read instead of ten):
+    the accumulators, counters and diagnostics, the vessel's pose and velocity in {t} and the
+    kinetic energy of the floes (the fixed-point reduction of :func:`k_kinetic_energy`)."""
+    s.ke_fix[None] = 0
+    for a in range(s.si[N_LIVE]):
+        v = s.v[a]
+        e = 0.5 * (m.mass[a] * v.dot(v) + m.inertia[a] * s.w[a] * s.w[a])
+        ti.atomic_add(s.ke_fix[None], ti.cast(ti.round(e * KE_FIX), ti.i64))
+    for q in range(N_HACC):
+        s.rep[R_HACC + q] = ti.cast(s.hacc[q], ti.f64)
+    for q in range(N_SI):
+        s.rep[R_SI + q] = ti.cast(s.si[q], ti.f64)
+    for q in range(N_SD):
+        s.rep[R_SD + q] = ti.cast(s.sd[q], ti.f64)
+    ti.loop_config(serialize=True)
+    for _ in range(1):
+        H = s.hull_index
+        s.rep[R_X] = ti.cast(s.x[H][0], ti.f64)
+        s.rep[R_Y] = ti.cast(s.x[H][1], ti.f64)
+        s.rep[R_PSI] = ti.cast(s.psi[H], ti.f64)
+        s.rep[R_VX] = ti.cast(s.v[H][0], ti.f64)
+        s.rep[R_VY] = ti.cast(s.v[H][1], ti.f64)
+        s.rep[R_W] = ti.cast(s.w[H], ti.f64)
+        s.rep[R_KE] = ti.cast(s.ke_fix[None], ti.f64) / KE_FIX
 
 
 @ti.kernel

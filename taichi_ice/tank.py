@@ -485,10 +485,16 @@ class IceTank:
         left = n_steps
         while left > 0:
             stop = self._break_after_step()
-            done = int(K.k_advance_serial(self.m, self.s, min(left, SERIAL_CHUNK), it,
-                                          1 if stop else 0))
+            ret = int(K.k_advance_serial(self.m, self.s, min(left, SERIAL_CHUNK), it,
+                                         1 if stop else 0))
+            done, flagged = divmod(ret, 2)
             left -= done
-            self._after_steps(done)
+            self.step_count += done
+            self.t = self.step_count * self.solver.dt
+            if stop and flagged:
+                tb = time.perf_counter()
+                self._process_breaks()
+                self.phase_s["breaking"] += time.perf_counter() - tb
 
     def advance(self, duration: float, tau_b=None, towing_velocity_t=None) -> AdvanceResult:
         """Advance by ``duration`` (an integer number of dt steps) and report the period.
@@ -524,25 +530,23 @@ class IceTank:
             if not np.all(np.isfinite(tv)):
                 raise ValueError("towing_velocity_t must be finite")
             self._tow_t = tv
-        ctrl = np.zeros(K.N_CTRL)
-        ctrl[K.TAU_X:K.TAU_N + 1] = self._tau_b if self.mode != "towing" else 0.0
-        ctrl[K.TOW_X:K.TOW_R + 1] = self._tow_t
-        s.ctrl.from_numpy(ctrl)
-        K.k_reset_period(s)
+        tau = self._tau_b if self.mode != "towing" else np.zeros(3)
+        K.k_begin_period(s, *(float(x) for x in tau), *(float(x) for x in self._tow_t))
         nb0 = len(self.break_events)
         t0 = time.perf_counter()
         self._run_steps(n_steps)
         ti.sync()
         wall = time.perf_counter() - t0
-        hacc = s.hacc.to_numpy().astype(np.float64)
-        si = s.si.to_numpy()
-        sd = s.sd.to_numpy().astype(np.float64)
+        K.k_report(self.m, s)
+        rp = s.rep.to_numpy()
+        hacc = rp[K.R_HACC:K.R_HACC + K.N_HACC]
+        si = rp[K.R_SI:K.R_SI + K.N_SI].astype(np.int64)
+        sd = rp[K.R_SD:K.R_SD + K.N_SD]
         ns = max(hacc[K.H_NSTEP], 1.0)
-        H = s.hull_index
-        x = s.x.to_numpy()[H].astype(np.float64)
-        psi = float(s.psi.to_numpy()[H])
-        vt = s.v.to_numpy()[H].astype(np.float64)
-        wt = float(s.w.to_numpy()[H])
+        x = rp[K.R_X:K.R_Y + 1].copy()
+        psi = float(rp[K.R_PSI])
+        vt = rp[K.R_VX:K.R_VY + 1].copy()
+        wt = float(rp[K.R_W])
         nu = np.concatenate([_R(psi).T @ vt, [wt]])
         if si[K.N_NAN] > 0 or not math.isfinite(sd[K.MAX_SPD]) or sd[K.MAX_SPD] > \
                 self.solver.max_speed:
@@ -564,7 +568,7 @@ class IceTank:
             splits=sum(1 for e in ev if e.status == "split"),
             crush_events=int(si[K.N_CRUSH]),
             max_penetration=max(float(sd[K.MAX_PEN]), 0.0),
-            kinetic_energy_ice=float(K.k_kinetic_energy(self.m, s)),
+            kinetic_energy_ice=float(rp[K.R_KE]),
             contact_overflow=int(si[K.N_OVERFLOW]),
             steps=n_steps,
             wall_s=wall,
