@@ -1263,12 +1263,8 @@ def k_begin_period(s: ti.template(), tau_x: float, tau_y: float, tau_n: float, t
 def k_report(m: ti.template(), s: ti.template()):
     """Pack what a period reports into ``s.rep`` (one launch and one read instead of ten):
     the accumulators, counters and diagnostics, the vessel's pose and velocity in {t} and the
-    kinetic energy of the floes (the fixed-point reduction of :func:`k_kinetic_energy`)."""
-    s.ke_fix[None] = 0
-    for a in range(s.si[N_LIVE]):
-        v = s.v[a]
-        e = 0.5 * (m.mass[a] * v.dot(v) + m.inertia[a] * s.w[a] * s.w[a])
-        ti.atomic_add(s.ke_fix[None], ti.cast(ti.round(e * KE_FIX), ti.i64))
+    kinetic energy of the floes (:func:`kinetic_energy_fix`)."""
+    kinetic_energy_fix(m, s)
     for q in range(N_HACC):
         s.rep[R_HACC + q] = ti.cast(s.hacc[q], ti.f64)
     for q in range(N_SI):
@@ -1287,14 +1283,21 @@ def k_report(m: ti.template(), s: ti.template()):
         s.rep[R_KE] = ti.cast(s.ke_fix[None], ti.f64) / KE_FIX
 
 
-@ti.kernel
-def k_kinetic_energy(m: ti.template(), s: ti.template()) -> ti.f64:
-    """Kinetic energy of the live floes (J), fixed-point reduction (deterministic)."""
+@ti.func
+def kinetic_energy_fix(m: ti.template(), s: ti.template()):
+    """Kinetic energy of the live floes into ``s.ke_fix`` (int64, KE_FIX units per J): a
+    fixed-point reduction, so the sum does not depend on the order of the threads."""
     s.ke_fix[None] = 0
     for a in range(s.si[N_LIVE]):
         v = s.v[a]
         e = 0.5 * (m.mass[a] * v.dot(v) + m.inertia[a] * s.w[a] * s.w[a])
         ti.atomic_add(s.ke_fix[None], ti.cast(ti.round(e * KE_FIX), ti.i64))
+
+
+@ti.kernel
+def k_kinetic_energy(m: ti.template(), s: ti.template()) -> ti.f64:
+    """Kinetic energy of the live floes (J), fixed-point reduction (deterministic)."""
+    kinetic_energy_fix(m, s)
     return ti.cast(s.ke_fix[None], ti.f64) / KE_FIX
 
 

@@ -436,13 +436,16 @@ class IceTank:
     def _break_after_step(self) -> bool:
         return math.isfinite(self.bending_capacity) and self.auto_break
 
+    def _timed_breaks(self) -> None:
+        tb = time.perf_counter()
+        self._process_breaks()
+        self.phase_s["breaking"] += time.perf_counter() - tb
+
     def _after_steps(self, n: int) -> None:
         self.step_count += n
         self.t = self.step_count * self.solver.dt
         if self._break_after_step():
-            tb = time.perf_counter()
-            self._process_breaks()
-            self.phase_s["breaking"] += time.perf_counter() - tb
+            self._timed_breaks()
 
     def step(self) -> None:
         """One dt step (all phases)."""
@@ -492,9 +495,7 @@ class IceTank:
             self.step_count += done
             self.t = self.step_count * self.solver.dt
             if stop and flagged:
-                tb = time.perf_counter()
-                self._process_breaks()
-                self.phase_s["breaking"] += time.perf_counter() - tb
+                self._timed_breaks()
 
     def advance(self, duration: float, tau_b=None, towing_velocity_t=None) -> AdvanceResult:
         """Advance by ``duration`` (an integer number of dt steps) and report the period.
