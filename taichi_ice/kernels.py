@@ -1160,14 +1160,14 @@ def k_pre(m: ti.template(), s: ti.template(), serial: ti.template()):
 SOLVE_CHUNK = 5
 
 
-def k_step(m, s, iters: int, serial: bool = False):
+def k_step(m, s, iters: int):
     """One full time step on the threaded path: ``2 + iters / SOLVE_CHUNK`` launches and
     ``iters + 5`` parallel loops (one fused kernel with the passes unrolled compiles in ~1 s
-    per pass, too slow). ``serial=True`` runs the same loops on one thread (profiling)."""
-    k_pre(m, s, serial)
+    per pass, too slow)."""
+    k_pre(m, s, False)
     for it0 in range(0, iters, SOLVE_CHUNK):
-        k_solve(m, s, it0, min(SOLVE_CHUNK, iters - it0), serial)
-    k_integrate(m, s, iters % 2, serial)
+        k_solve(m, s, it0, min(SOLVE_CHUNK, iters - it0), False)
+    k_integrate(m, s, iters % 2, False)
 
 
 @ti.kernel
