@@ -15,7 +15,8 @@ import taichi as ti
 
 from . import kernels as K
 
-__all__ = ["Model", "State", "polygon_properties", "edge_normals", "drag_moment_geometry"]
+__all__ = ["Model", "State", "polygon_properties", "edge_normals", "drag_moment_geometry",
+           "floe_vertical_properties"]
 
 _GAUSS_X, _GAUSS_W = np.polynomial.legendre.leggauss(8)
 _GAUSS_X = 0.5 * (_GAUSS_X + 1.0)
@@ -111,9 +112,21 @@ class Model:
         self.radius = ti.field(float, shape=C)
         self.k_rot = ti.field(float, shape=C)
         self.break_cap = ti.field(float, shape=C)
+        #: inertia about horizontal axes through the centroid (roll, pitch; kg m^2), taken the
+        #: same about every horizontal axis: I_z / 2 + m h^2 / 12 (exact for a square or a disc)
+        self.inertia_h = ti.field(float, shape=C)
+        self.inv_ih = ti.field(float, shape=C)
+        #: linear heave and tilt damping (N s/m, N m s) and quadratic tilt drag (N m s^2)
+        self.c_heave = ti.field(float, shape=C)
+        self.c_tilt = ti.field(float, shape=C)
+        self.k_tilt = ti.field(float, shape=C)
         self.hull_v = ti.Vector.field(2, float, shape=kh)
         self.hull_n = ti.Vector.field(2, float, shape=kh)
         self.hull_n3 = ti.Vector.field(3, float, shape=kh)
+        #: corner descent: the hull's corner line at waterline vertex k is w_k + z cd_k ({b})
+        self.hull_cd = ti.Vector.field(2, float, shape=kh)
+        #: 1 for sharp corners (turning angle > 15 deg), tested against the floes' faces
+        self.hull_corner = ti.field(ti.i32, shape=kh)
         self.prm = ti.field(float, shape=K.N_PRM)
         self.gi = ti.field(ti.i32, shape=K.N_GI)
         self.ncells_f = ti.field(ti.i32, shape=())
@@ -141,7 +154,17 @@ class State:
         self.w0 = ti.field(float, shape=NB)
         self.f_ext = ti.Vector.field(2, float, shape=NB)
         self.t_ext = ti.field(float, shape=NB)
-        self.P = ti.field(ti.i64, shape=(2, NB, 6))
+        #: heave (centroid height above its equilibrium height, m), tilt (rotation vector
+        #: about horizontal axes of {t}, rad), their rates and predicted rates
+        self.z = ti.field(float, shape=NB)
+        self.th = ti.Vector.field(2, float, shape=NB)
+        self.vz = ti.field(float, shape=NB)
+        self.wh = ti.Vector.field(2, float, shape=NB)
+        self.vz0 = ti.field(float, shape=NB)
+        self.wh0 = ti.Vector.field(2, float, shape=NB)
+        #: bending load (N, < 0 down), averaged over solver.breaking_load_time
+        self.fbend = ti.field(float, shape=NB)
+        self.P = ti.field(ti.i64, shape=(2, NB, K.N_P))
         bm = max(model.max_vertices, model.hull_v.shape[0])
         self.wv = ti.Vector.field(2, float, shape=(NB, bm))  # world vertices (this step)
         self.wn = ti.Vector.field(2, float, shape=(NB, bm))  # world edge normals
@@ -164,7 +187,7 @@ class State:
         self.ck = ti.field(ti.i32, shape=(C, int(max_contacts)))  # feature keys
         self.pcn = ti.field(ti.i32, shape=C)  # previous step's contacts (warm start)
         self.pk = ti.field(ti.i32, shape=(C, int(max_contacts)))
-        self.pw = ti.Vector.field(3, float, shape=(C, int(max_contacts)))
+        self.pw = ti.Vector.field(4, float, shape=(C, int(max_contacts)))
         self.cell_count = ti.field(ti.i32, shape=model.ncells)
         self.cell_start = ti.field(ti.i32, shape=model.ncells)
         self.row_total = ti.field(ti.i32, shape=model.ncy)
@@ -174,6 +197,9 @@ class State:
         self.sorted_xyr = ti.Vector.field(3, float, shape=C)
         self.hull_invM = ti.Matrix.field(2, 2, float, shape=())
         self.hull_invI = ti.field(float, shape=())
+        self.hn3w = ti.Vector.field(3, float, shape=model.hull_v.shape[0])  # {t} face normals
+        self.hcw = ti.Vector.field(2, float, shape=model.hull_v.shape[0])  # {t} corner descent
+        self.uacc = ti.field(ti.i64, shape=())  # area under the hull bottom, this step
         self.si = ti.field(ti.i32, shape=K.N_SI)
         self.sd = ti.field(float, shape=K.N_SD)
         self.ctrl = ti.field(float, shape=K.N_CTRL)
@@ -202,6 +228,29 @@ def floe_mass_properties(v: np.ndarray, nv: np.ndarray, thickness: float, densit
     draft = thickness * density / water_density
     k_rot = 0.5 * water_density * (angular_form_drag * draft * g_form + skin_friction * g_skin)
     return mass, inertia, area, radius, k_rot
+
+
+def floe_vertical_properties(v: np.ndarray, nv: np.ndarray, thickness: float, density: float,
+                             water_density: float, gravity: float, heave_zeta: float,
+                             tilt_zeta: float, vertical_drag: float):
+    """Per-floe horizontal-axis inertia (kg m^2) and the vertical damping coefficients
+    ``(inertia_h, c_heave, c_tilt, k_tilt)`` (see :mod:`taichi_ice.solver.hydro`).
+
+    ``inertia_h = I_z / 2 + m h^2 / 12``: for a thin prism the second moments about the two
+    horizontal axes add up to the polar one, so their mean is ``I_z / 2`` (the tilt inertia is
+    taken the same about every horizontal axis: exact for squares, regular polygons and discs).
+    The waterplane second moment is taken the same way, ``J_h = J_polar / 2``.
+    """
+    from .solver.hydro import damping_coefficients
+
+    area, _, j = polygon_properties(v, nv)
+    mass = density * thickness * area
+    inertia_h = 0.5 * density * thickness * j + mass * thickness**2 / 12.0
+    _g_form, g_skin = drag_moment_geometry(v, nv)
+    c_heave, c_tilt, k_tilt = damping_coefficients(
+        area, mass, 0.5 * j, inertia_h, water_density, gravity, heave_zeta, tilt_zeta,
+        vertical_drag, g_skin)
+    return inertia_h, c_heave, c_tilt, k_tilt
 
 
 def grid_shape(length: float, width: float, cell: float, max_cells: int = 4_000_000):

@@ -131,6 +131,12 @@ class WaterParams:
     density : kg/m^3, > 0
     linear_form_drag, angular_form_drag, skin_friction : dimensionless, [0, 100]
     current : (2,) m/s in {t}, uniform current (|current| <= 10)
+    gravity : m/s^2, (0, 100]
+    vertical_drag : dimensionless, [0, 100]; quadratic drag coefficient of a floe's plan area
+        moving vertically (default 1.17, a circular disk normal to the flow, Hoerner 1965)
+    heave_damping_ratio, tilt_damping_ratio : fraction of critical, [0, 2]; linear damping of
+        heave and of roll/pitch standing in for wave radiation (default 0.2; an assumption,
+        see :mod:`taichi_ice.solver.hydro` and data/dypic/assumptions.toml)
     """
 
     density: float = 1000.0
@@ -138,12 +144,20 @@ class WaterParams:
     angular_form_drag: float = 0.6
     skin_friction: float = 0.01
     current: tuple = (0.0, 0.0)
+    gravity: float = 9.81
+    vertical_drag: float = 1.17
+    heave_damping_ratio: float = 0.2
+    tilt_damping_ratio: float = 0.2
 
     def __post_init__(self):
         _check("water.density", self.density, 0.0, lo_open=True)
         _check("water.linear_form_drag", self.linear_form_drag, 0.0, 100.0)
         _check("water.angular_form_drag", self.angular_form_drag, 0.0, 100.0)
         _check("water.skin_friction", self.skin_friction, 0.0, 100.0)
+        _check("water.gravity", self.gravity, 0.0, 100.0, lo_open=True)
+        _check("water.vertical_drag", self.vertical_drag, 0.0, 100.0)
+        _check("water.heave_damping_ratio", self.heave_damping_ratio, 0.0, 2.0)
+        _check("water.tilt_damping_ratio", self.tilt_damping_ratio, 0.0, 2.0)
         c = np.asarray(self.current, dtype=float).reshape(-1)
         if c.shape != (2,) or not np.all(np.isfinite(c)) or np.hypot(*c) > 10.0:
             raise ValueError(f"water.current={self.current!r}: expected 2 finite values, "
@@ -202,13 +216,19 @@ class SolverParams:
         from 1k to 64k floes (1.5 to 5 times; only a fully active 64k field ran 1.4 times
         faster threaded). Results are bit-identical either way. Ignored on the GPU (always
         parallel).
+    vertical : bool; floes move in heave, roll and pitch with hydrostatics (default True).
+        False locks them to the plane (the planar solver: hull contacts act through their
+        horizontal part only; for comparisons)
+    breaking_load_time : s, (0, 10]; the averaging time of the bending load that breaks a
+        floe (:mod:`taichi_ice.solver.fracture`; default 0.05 s)
+    max_tilt_deg : deg, [10, 89]; a floe's tilt stops there (floes do not turn over)
     arch, precision : informative (the runtime is fixed by :func:`taichi_ice.init`)
     """
 
     dt: float = 0.01
     iterations: int = 10
     capacity_factor: float = 2.0
-    max_contacts_per_floe: int = 24
+    max_contacts_per_floe: int = 32
     contact_margin: float = 0.002
     neighbor_skin: float = 0.03
     max_pairs_per_floe: int = 24
@@ -219,6 +239,9 @@ class SolverParams:
     breaking: bool = True
     max_splits_per_step: int = 64
     cpu_parallel: bool = False
+    vertical: bool = True
+    breaking_load_time: float = 0.05
+    max_tilt_deg: float = 80.0
     arch: str = "cpu"
     precision: str = "f64"
 
@@ -241,6 +264,11 @@ class SolverParams:
             raise ValueError(f"solver.cpu_parallel={self.cpu_parallel!r}: must be true or "
                              "false")
         object.__setattr__(self, "cpu_parallel", bool(self.cpu_parallel))
+        if not isinstance(self.vertical, (bool, np.bool_)):
+            raise ValueError(f"solver.vertical={self.vertical!r}: must be true or false")
+        object.__setattr__(self, "vertical", bool(self.vertical))
+        _check("solver.breaking_load_time", self.breaking_load_time, 0.0, 10.0, lo_open=True)
+        _check("solver.max_tilt_deg", self.max_tilt_deg, 10.0, 89.0)
         if self.arch not in ("cpu", "gpu"):
             raise ValueError(f"solver.arch={self.arch!r}: allowed 'cpu' or 'gpu'")
         if self.precision not in ("f64", "f32"):

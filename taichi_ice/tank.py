@@ -21,7 +21,14 @@ import taichi as ti
 
 from . import kernels as K
 from . import runtime
-from .model import Model, State, edge_normals, floe_mass_properties, grid_shape
+from .model import (
+    Model,
+    State,
+    edge_normals,
+    floe_mass_properties,
+    floe_vertical_properties,
+    grid_shape,
+)
 from .params import (
     FrictionParams,
     IceParams,
@@ -37,6 +44,39 @@ __all__ = ["IceTank", "AdvanceResult", "BreakEvent", "VESSEL_MODES"]
 VESSEL_MODES = ("towing", "free_running", "dp")
 #: most steps per launch on the serial path (a launch cannot be interrupted by Ctrl-C)
 SERIAL_CHUNK = 100
+#: m, rad, m/s, rad/s: an untouched floe this close to vertical rest is put back at rest
+#: exactly (see :mod:`taichi_ice.solver.hydro`, "Vertical sleep")
+VERTICAL_SLEEP_TOL = 1.0e-7
+#: a hull waterline corner turning by more than this is tested against the floes' faces
+SHARP_CORNER_DEG = 15.0
+
+
+def hull_corners(vertices_b: np.ndarray, normal_3d: np.ndarray):
+    """Descent directions and sharp-corner flags of the hull's corner lines ({b}).
+
+    The faces ``k - 1`` and ``k`` meet at waterline vertex ``w_k``; below the waterline their
+    intersection line is ``w_k + z cd_k`` (z < 0), with ``cd_k`` solving
+    ``m_j . cd = tan(zeta_j)`` for both faces (``m_j`` the outward horizontal normal,
+    ``zeta_j`` the slope from the vertical: a face is ``m . (p - w) = tan(zeta) z``).
+    A corner is sharp when its faces' horizontal normals turn by more than
+    :data:`SHARP_CORNER_DEG`.
+    """
+    hv = np.asarray(vertices_b, dtype=np.float64)
+    n3 = np.asarray(normal_3d, dtype=np.float64)
+    kh = hv.shape[0]
+    mh = n3[:, :2] / np.hypot(n3[:, 0], n3[:, 1])[:, None]
+    tz = -n3[:, 2] / np.hypot(n3[:, 0], n3[:, 1])  # tan(zeta)
+    cd = np.zeros((kh, 2))
+    corner = np.zeros(kh, dtype=np.int32)
+    for k in range(kh):
+        j = (k - 1) % kh
+        A = np.array([mh[j], mh[k]])
+        det = np.linalg.det(A)
+        if abs(det) > 1e-9:
+            cd[k] = np.linalg.solve(A, np.array([tz[j], tz[k]]))
+        turn = math.degrees(math.acos(max(-1.0, min(1.0, float(mh[j] @ mh[k])))))
+        corner[k] = 1 if turn > SHARP_CORNER_DEG else 0
+    return cd, corner
 
 
 @dataclass
@@ -76,6 +116,13 @@ class AdvanceResult:
     contact_overflow : contacts dropped for lack of slots (should be 0)
     steps : number of dt steps taken
     wall_s : wall-clock seconds of the period
+    vertical_load_b : (3,) mean vertical force and roll and pitch moments of the ice ON the
+        vessel over the period, {b} (z up), about the reference point at the waterline
+        [N, N m, N m] (not part of ``tau_ice_b``: the vessel is planar)
+    ice_area_under_hull : m^2, mean over the period of the plan area of the floes touching
+        the hull bottom
+    max_hull_penetration : m, largest penetration of a floe into the hull volume in the
+        period (0 when none touched it)
     """
 
     t: float
@@ -96,6 +143,9 @@ class AdvanceResult:
     wall_s: float = 0.0
     max_crush_ratio: float = 0.0
     break_events: list = field(default_factory=list)
+    vertical_load_b: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    ice_area_under_hull: float = 0.0
+    max_hull_penetration: float = 0.0
 
 
 # Pool of allocated (Model, State) pairs keyed by their shapes. Kernels take the containers as
@@ -118,6 +168,17 @@ def _release(key, pair, token):
         return
     token["released"] = True
     _POOL.setdefault(key, []).append(pair)
+
+
+def _plane_gradient(th) -> np.ndarray:
+    """Height gradient of a mid-plane tilted by the rotation vector ``(th_x, th_y)``."""
+    a = math.hypot(float(th[0]), float(th[1]))
+    if a == 0.0:
+        return np.zeros(2)
+    kx, ky = th[0] / a, th[1] / a
+    c, sn = math.cos(a), math.sin(a)
+    nz = c
+    return -np.array([ky * sn, -kx * sn]) / nz
 
 
 def _R(psi: float) -> np.ndarray:
@@ -172,10 +233,12 @@ class IceTank:
             hv = np.asarray(hull.vertices_b, dtype=np.float64)
             hn3 = np.asarray(hull.edge_normal_3d, dtype=np.float64)
             self.hull = hull
+            self.hull_draught = float(getattr(hull, "draught", 0.0) or 1.0e3)
         else:
             hv = np.array([[-0.1, -0.1], [0.1, -0.1], [0.1, 0.1], [-0.1, 0.1]])
             hn3 = np.concatenate([edge_normals(hv[None], np.array([4]))[0], np.zeros((4, 1))], 1)
             self.hull = None
+            self.hull_draught = 1.0
         kh = hv.shape[0]
         hull_r = float(np.hypot(hv[:, 0], hv[:, 1]).max())
         # grid: cell >= the largest bounding diameter (+ margin) so 3x3 cells find all pairs
@@ -220,8 +283,14 @@ class IceTank:
         m.area.from_numpy(pad(area))
         m.radius.from_numpy(pad(radius))
         m.k_rot.from_numpy(pad(k_rot))
+        ih, c_heave, c_tilt, k_tilt = self._floe_vertical(v, nv)
+        m.inertia_h.from_numpy(pad(ih, 1.0))
+        m.inv_ih.from_numpy(pad(1.0 / ih, 0.0))
+        m.c_heave.from_numpy(pad(c_heave))
+        m.c_tilt.from_numpy(pad(c_tilt))
+        m.k_tilt.from_numpy(pad(k_tilt))
         self.bending_capacity = self._bending_capacity()
-        m.break_cap.from_numpy(np.full(cap, self.bending_capacity))
+        m.break_cap.from_numpy(pad(self._floe_break_cap(area), math.inf))
         hvp = np.zeros((kh_cap, 2))
         hvp[:kh] = hv
         hnp = np.zeros((kh_cap, 2))
@@ -231,6 +300,13 @@ class IceTank:
         m.hull_v.from_numpy(hvp)
         m.hull_n.from_numpy(hnp)
         m.hull_n3.from_numpy(hn3p)
+        cd, corner = hull_corners(hv, hn3)
+        cdp = np.zeros((kh_cap, 2))
+        cdp[:kh] = cd
+        cop = np.zeros(kh_cap, dtype=np.int32)
+        cop[:kh] = corner
+        m.hull_cd.from_numpy(cdp)
+        m.hull_corner.from_numpy(cop)
         prm = np.zeros(K.N_PRM)
         fr = self.friction
         prm[K.DT] = S.dt
@@ -257,10 +333,20 @@ class IceTank:
         prm[K.VM1:K.VM3 + 1] = self.vessel.mass
         prm[K.VD1:K.VD3 + 1] = self.vessel.damping
         prm[K.MAX_SPEED] = S.max_speed
+        prm[K.GRAV] = self.water.gravity
+        prm[K.Z_EQ] = 0.5 * self.thickness - self.draft
+        prm[K.HULL_D] = self.hull_draught
+        prm[K.HEAVE_ZETA] = self.water.heave_damping_ratio
+        prm[K.TILT_ZETA] = self.water.tilt_damping_ratio
+        prm[K.C_VERT] = self.water.vertical_drag
+        prm[K.BREAK_TAU] = S.breaking_load_time
+        prm[K.MAX_TILT] = math.radians(S.max_tilt_deg)
+        prm[K.SLEEP_TOL] = VERTICAL_SLEEP_TOL
         m.prm.from_numpy(prm)
         m.gi[K.KH] = kh
         m.gi[K.HAS_HULL] = 1 if self.has_hull else 0
         m.gi[K.SKIP_STILL] = 1
+        m.gi[K.VERTICAL] = 1 if S.vertical else 0
         # ---- fill the state ----
         NB = cap + 1
         x = np.zeros((NB, 2))
@@ -272,8 +358,10 @@ class IceTank:
         s.psi.from_numpy(psi)
         for f in (s.v, s.v0, s.f_ext):
             f.from_numpy(np.zeros((NB, 2)))
-        for f in (s.w, s.w0, s.t_ext):
+        for f in (s.w, s.w0, s.t_ext, s.z, s.vz, s.vz0, s.fbend):
             f.from_numpy(np.zeros(NB))
+        for f in (s.th, s.wh, s.wh0):
+            f.from_numpy(np.zeros((NB, 2)))
         s.si.from_numpy(np.zeros(K.N_SI, dtype=np.int32))
         # (the fields may come from the pool: clear what the still-floe skips rely on)
         s.P.fill(0)
@@ -310,14 +398,41 @@ class IceTank:
                                     self.water.density, self.water.angular_form_drag,
                                     self.water.skin_friction)
 
+    def _floe_vertical(self, v, nv):
+        w = self.water
+        return floe_vertical_properties(v, nv, self.thickness, self.ice.density, w.density,
+                                        w.gravity, w.heave_damping_ratio,
+                                        w.tilt_damping_ratio, w.vertical_drag)
+
+    def _floe_break_cap(self, area) -> np.ndarray:
+        """Per-floe bending capacity (N): the wedge capacity times the finite-floe factor
+        for the floe's equivalent diameter (:func:`taichi_ice.breaking.finite_floe_factors`;
+        cached on the diameter rounded to 1 mm)."""
+        area = np.asarray(area, dtype=float)
+        if not math.isfinite(self.bending_capacity):
+            return np.full(area.shape, math.inf)
+        from . import breaking
+
+        ice = self.ice
+        lc = breaking.characteristic_length(ice.elastic_modulus, self.thickness,
+                                            ice.poisson_ratio, self.water.density,
+                                            self.water.gravity)
+        d = np.round(np.sqrt(4.0 * area / math.pi), 3)
+        out = np.empty(area.shape)
+        cache = self._factor_cache = getattr(self, "_factor_cache", {})
+        for i, di in enumerate(d):
+            f = cache.get(di)
+            if f is None:
+                f = cache[di] = breaking.finite_floe_factors(max(float(di), 1e-3), lc)[0]
+            out[i] = self.bending_capacity * f
+        return out
+
     def _bending_capacity(self) -> float:
         """Vertical load (N) at which a floe fails in bending (from :mod:`.breaking`)."""
         if not self.solver.breaking or self.ice.flexural_strength >= 1.0e11:
             return math.inf
-        try:
-            from . import breaking
-        except ImportError:  # geometry module not there yet: breaking off
-            return math.inf
+        from . import breaking
+
         ice = self.ice
         return float(breaking.bending_capacity(ice.flexural_strength, self.thickness,
                                                ice.elastic_modulus, ice.poisson_ratio,
@@ -375,6 +490,29 @@ class IceTank:
             w[:n] = np.asarray(omega, dtype=np.float64).reshape(n)
             self.s.w.from_numpy(w)
 
+    def set_floe_vertical(self, heave=None, tilt=None, heave_rate=None, tilt_rate=None) -> None:
+        """Set the vertical state of the live floes: heave (N,) m above the equilibrium height,
+        tilt (N, 2) rad (rotation vector about the x and y axes of {t}), heave_rate (N,) m/s,
+        tilt_rate (N, 2) rad/s. Values left None are kept."""
+        n = self.n_floes
+        s = self.s
+        for name, val, fld, shp in (("heave", heave, s.z, (n,)), ("tilt", tilt, s.th, (n, 2)),
+                                    ("heave_rate", heave_rate, s.vz, (n,)),
+                                    ("tilt_rate", tilt_rate, s.wh, (n, 2))):
+            if val is None:
+                continue
+            arr = np.asarray(val, dtype=np.float64).reshape(shp)
+            if not np.all(np.isfinite(arr)):
+                raise ValueError(f"{name} must be finite")
+            if name == "tilt" and np.any(np.hypot(arr[:, 0], arr[:, 1])
+                                         > math.radians(self.solver.max_tilt_deg)):
+                raise ValueError(f"tilt: |tilt| must be <= solver.max_tilt_deg = "
+                                 f"{self.solver.max_tilt_deg} deg")
+            cur = fld.to_numpy()
+            cur[:n] = arr
+            fld.from_numpy(cur)
+        s.still.fill(0)
+
     def set_floe_force(self, force_t, torque=None) -> None:
         """Constant external load on the live floes: force_t (N, 2) N in {t}, torque (N,) N m.
 
@@ -390,16 +528,23 @@ class IceTank:
 
     def snapshot(self) -> dict:
         """Live floes as numpy arrays: position_t (N, 2), angle (N,), velocity_t (N, 2),
-        omega (N,), n_vertices (N,), vertices_local (N, M, 2), area (N,), mass (N,); and the
-        vessel pose ``vessel_eta_t`` (3,)."""
+        omega (N,), heave (N,: centroid height above its equilibrium height, m), roll and
+        pitch (N,: the tilt rotation vector's components about the x and y axes of {t}, rad),
+        heave_rate (N,), tilt_rate (N, 2), n_vertices (N,), vertices_local (N, M, 2), area
+        (N,), mass (N,); and the vessel pose ``vessel_eta_t`` (3,)."""
         n = self.n_floes
         H = self.s.hull_index
         x = self.s.x.to_numpy()
         psi = self.s.psi.to_numpy()
         v = self.s.v.to_numpy()
         w = self.s.w.to_numpy()
+        th = self.s.th.to_numpy()[:n].astype(np.float64)
         return dict(
             t=self.t,
+            heave=self.s.z.to_numpy()[:n].astype(np.float64),
+            roll=th[:, 0].copy(), pitch=th[:, 1].copy(),
+            heave_rate=self.s.vz.to_numpy()[:n].astype(np.float64),
+            tilt_rate=self.s.wh.to_numpy()[:n].astype(np.float64),
             position_t=x[:n].astype(np.float64), angle=psi[:n].astype(np.float64),
             velocity_t=v[:n].astype(np.float64), omega=w[:n].astype(np.float64),
             n_vertices=self.m.nv.to_numpy()[:n],
@@ -412,7 +557,9 @@ class IceTank:
 
     def contacts(self) -> dict:
         """Contacts of the last step (diagnostics): owner a, other b (-1 wall, capacity =
-        hull), normal (from b to a), point, separation, normal impulse, crushing cap (N s)."""
+        hull), 3-D unit normal (from b to a), 3-D point ({t}, m), separation (m), normal
+        impulse, the two friction impulses (N s: along the horizontal tangent and along
+        ``n x t1``), crushing cap (N s)."""
         n = self.n_floes
         cn = self.s.cn.to_numpy()[:n]
         cb = self.s.cb.to_numpy()[:n]
@@ -420,9 +567,10 @@ class IceTank:
         kk = np.arange(cb.shape[1])[None, :] < cn[:, None]
         a = np.nonzero(kk)[0]
         rec = cf[kk]
-        return dict(a=a, b=cb[kk], normal=rec[:, [K.NX, K.NY]], point=rec[:, [K.PX, K.PY]],
-                    separation=rec[:, K.SEP], impulse_n=rec[:, K.LN], impulse_t=rec[:, K.LT],
-                    cap=rec[:, K.CAP], vertical_factor=rec[:, K.VZ])
+        return dict(a=a, b=cb[kk], normal=rec[:, [K.NX, K.NY, K.NZ]],
+                    point=rec[:, [K.PX, K.PY, K.PZ]], separation=rec[:, K.SEP],
+                    impulse_n=rec[:, K.LN], impulse_t=rec[:, [K.LT, K.LT2]],
+                    cap=rec[:, K.CAP])
 
     # ------------------------------------------------------------------ stepping
     @property
@@ -575,6 +723,9 @@ class IceTank:
             wall_s=wall,
             max_crush_ratio=float(sd[K.MAX_CRUSH]),
             break_events=list(ev),
+            vertical_load_b=hacc[K.H_VERT:K.H_VERT + 3] / ns,
+            ice_area_under_hull=float(hacc[K.H_UNDER] / ns),
+            max_hull_penetration=max(float(sd[K.MAX_HULL_PEN]), 0.0),
         )
 
     def kinetic_energy(self) -> float:
@@ -615,11 +766,16 @@ class IceTank:
         psi_all = s.psi.to_numpy()
         v_all = s.v.to_numpy()
         w_all = s.w.to_numpy()
+        cap_all = m.break_cap.to_numpy()
+        z_all = s.z.to_numpy()
+        th_all = s.th.to_numpy()
+        vz_all = s.vz.to_numpy()
+        wh_all = s.wh.to_numpy()
         ice = self.ice
         for j in order:
             a = int(ids[j])
             fz = float(ff[j, K.FL_FZ])
-            ev = BreakEvent(self.t, a, fz, self.bending_capacity, -1, "skipped")
+            ev = BreakEvent(self.t, a, fz, float(cap_all[a]), -1, "skipped")
             if nlive >= self.capacity:
                 ev.status = "capacity_full"
                 self.skipped_splits += 1
@@ -639,9 +795,14 @@ class IceTank:
                 ev.status = "rejected"
                 self.break_events.append(ev)
                 continue
+            # the pieces keep the parent's tilt and vertical rates; each piece's centroid
+            # sits on the parent's mid-plane
+            grad = _plane_gradient(th_all[a])
             for pi, pc in enumerate(pieces[:2]):
                 idx = a if pi == 0 else nlive
-                self._write_piece(idx, pc)
+                dz = float(grad @ (np.asarray(pc.position_t, float) - x_all[a]))
+                self._write_piece(idx, pc, (z_all[a] + dz, th_all[a][0], th_all[a][1],
+                                            vz_all[a], wh_all[a][0], wh_all[a][1]))
             ev.child = nlive
             ev.status = "split"
             nlive += 1
@@ -649,7 +810,7 @@ class IceTank:
             s.si[K.N_REBUILD] = 1
             self.break_events.append(ev)
 
-    def _write_piece(self, idx: int, pc) -> None:
+    def _write_piece(self, idx: int, pc, vertical=(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)) -> None:
         mv = self.m.verts.shape[1]
         vl = np.asarray(pc.vertices_local, dtype=np.float64).reshape(-1, 2)
         nv = int(pc.n_vertices)
@@ -659,9 +820,12 @@ class IceTank:
         nvv = np.array([nv], dtype=np.int32)
         mass, inertia, area, radius, k_rot = self._floe_props(vp[None], nvv)
         nrm = edge_normals(vp[None], nvv)[0]
+        ih, c_heave, c_tilt, k_tilt = self._floe_vertical(vp[None], nvv)
         props = np.array([mass[0], 1.0 / mass[0], inertia[0], 1.0 / inertia[0], area[0],
-                          radius[0], k_rot[0], self.bending_capacity])
+                          radius[0], k_rot[0], self._floe_break_cap(area)[0], ih[0],
+                          1.0 / ih[0], c_heave[0], c_tilt[0], k_tilt[0]])
         vel = np.asarray(pc.velocity_t, dtype=np.float64).reshape(2)
         pos = np.asarray(pc.position_t, dtype=np.float64).reshape(2)
-        pose = np.array([pos[0], pos[1], float(pc.angle), vel[0], vel[1], float(pc.omega)])
+        pose = np.array([pos[0], pos[1], float(pc.angle), vel[0], vel[1], float(pc.omega),
+                         *(float(q) for q in vertical)])
         K.k_write_floe(self.m, self.s, idx, vp, nrm, nv, props, pose)

@@ -1,0 +1,177 @@
+"""Phase: predict and broad phase (uniform grid, counting sort + two-level prefix sum).
+
+Reads: poses and velocities, ``s.f_ext, s.t_ext``, ``s.ninc`` of the last step.
+Writes: cleared impulse totals ``s.P``, the predicted velocities (through
+:mod:`.hydro`: water drag, hydrostatics and vertical damping), the projected world vertices
+of moving floes, and on a rebuild step the grid (``s.floe_cell, s.cell_count, s.cell_start,
+s.row_total, s.sorted_id, s.sorted_xyr``) and the motion sums ``s.dacc, s.racc``.
+"""
+
+import taichi as ti
+
+from .hydro import drag_update, vertical_update
+from .layout import (
+    CELL,
+    DT,
+    GRID_X0,
+    GRID_Y0,
+    MARGIN,
+    N_LIVE,
+    N_P,
+    N_REBUILD,
+    NCX,
+    NCY,
+    SKIP_STILL,
+    VERTICAL,
+)
+from .narrowphase import floe_world
+from .vessel import vessel_predict
+
+
+@ti.func
+def cell_of(m: ti.template(), p):
+    h = m.prm[CELL]
+    cx = ti.cast(ti.floor((p[0] - m.prm[GRID_X0]) / h), ti.i32)
+    cy = ti.cast(ti.floor((p[1] - m.prm[GRID_Y0]) / h), ti.i32)
+    cx = ti.max(0, ti.min(m.gi[NCX] - 1, cx))
+    cy = ti.max(0, ti.min(m.gi[NCY] - 1, cy))
+    return cx, cy
+
+
+@ti.func
+def vertical_rest(s: ti.template(), a):
+    """The floe is exactly at vertical rest (level, at its equilibrium height, no rates)."""
+    return (s.z[a] == 0.0 and s.th[a][0] == 0.0 and s.th[a][1] == 0.0 and s.vz[a] == 0.0
+            and s.wh[a][0] == 0.0 and s.wh[a][1] == 0.0)
+
+
+@ti.func
+def phase_predict_and_count(m: ti.template(), s: ti.template(), serial: ti.template()):
+    dt = m.prm[DT]
+    ti.loop_config(serialize=serial)
+    for a in range(s.si[N_LIVE]):
+        # no contact touched the floe last step: its impulse totals are still zero
+        if s.ninc[a] != 0 or m.gi[SKIP_STILL] == 0:
+            for q in ti.static(range(N_P)):
+                s.P[0, a, q] = 0
+                s.P[1, a, q] = 0
+        s.ninc[a] = 0
+        s.cn[a] = 0
+        v = s.v[a] + dt * m.inv_m[a] * s.f_ext[a]
+        w = s.w[a] + dt * m.inv_i[a] * s.t_ext[a]
+        v, w = drag_update(m, s, a, v, w, dt)
+        s.v0[a] = v
+        s.w0[a] = w
+        # a floe at vertical rest stays there unless a contact moves it (its hydrostatic
+        # load is exactly zero): skip the immersed-volume computation
+        if m.gi[VERTICAL] == 1 and not vertical_rest(s, a):
+            vz, wh = vertical_update(m, s, a, dt)
+            s.vz0[a] = vz
+            s.wh0[a] = wh
+        else:
+            s.vz0[a] = s.vz[a]
+            s.wh0[a] = s.wh[a]
+        if s.still[a] == 0 or m.gi[SKIP_STILL] == 0:
+            floe_world(m, s, a)
+        if s.si[N_REBUILD] == 1:
+            # the lists are rebuilt this step (every cached pair forgotten): restart the sums
+            s.dacc[a] = 0.0
+            s.racc[a] = 0.0
+            cx, cy = cell_of(m, s.x[a])
+            c = cy * m.gi[NCX] + cx
+            s.floe_cell[a] = c
+            s.floe_slot[a] = ti.atomic_add(s.cell_count[c], 1)
+
+
+@ti.func
+def phase_row_scan(m: ti.template(), s: ti.template(), serial: ti.template()):
+    ncx = m.gi[NCX]
+    ti.loop_config(serialize=serial)
+    for r in range(m.gi[NCY] * s.si[N_REBUILD]):
+        acc = 0
+        for cx in range(ncx):
+            c = r * ncx + cx
+            s.cell_start[c] = acc
+            acc += s.cell_count[c]
+        s.row_total[r] = acc
+
+
+@ti.func
+def phase_global_scan_and_vessel_predict(m: ti.template(), s: ti.template()):
+    ti.loop_config(serialize=True)
+    for _ in range(1):
+        acc = 0
+        for r in range(m.gi[NCY]):
+            t = s.row_total[r]
+            s.row_total[r] = acc
+            acc += t
+        vessel_predict(m, s)
+
+
+@ti.func
+def phase_scatter(m: ti.template(), s: ti.template(), serial: ti.template()):
+    ncx = m.gi[NCX]
+    ti.loop_config(serialize=serial)
+    for a in range(s.si[N_LIVE] * s.si[N_REBUILD]):
+        c = s.floe_cell[a]
+        pos = s.row_total[c // ncx] + s.cell_start[c] + s.floe_slot[a]
+        s.sorted_id[pos] = a
+        s.sorted_xyr[pos] = ti.Vector([s.x[a][0], s.x[a][1], m.radius[a]])
+
+
+@ti.kernel
+def k_brute_pairs(m: ti.template(), s: ti.template(), out: ti.template()) -> ti.i32:
+    """O(N^2) candidate-pair search (bounding circles + margin), the reference for the grid.
+
+    Writes ``out[a] = number of b > a whose bounding circles overlap``.
+    """
+    margin = m.prm[MARGIN]
+    n = s.si[N_LIVE]
+    tot = 0
+    for a in range(n):
+        cnt = 0
+        for b in range(a + 1, n):
+            d = s.x[b] - s.x[a]
+            rr = m.radius[a] + m.radius[b] + margin
+            if d.dot(d) < rr * rr:
+                cnt += 1
+        out[a] = cnt
+        tot += cnt
+    return tot
+
+
+@ti.kernel
+def k_grid_pairs(m: ti.template(), s: ti.template(), out: ti.template()) -> ti.i32:
+    """Candidate pairs from the grid (after :func:`k_broadphase`), same test as brute force."""
+    margin = m.prm[MARGIN]
+    ncx = m.gi[NCX]
+    ncy = m.gi[NCY]
+    tot = 0
+    for a in range(s.si[N_LIVE]):
+        cnt = 0
+        c = s.floe_cell[a]
+        cx0 = c % ncx
+        cy0 = c // ncx
+        for dy in ti.static(range(-1, 2)):
+            for dx in ti.static(range(-1, 2)):
+                cx = cx0 + dx
+                cy = cy0 + dy
+                if 0 <= cx < ncx and 0 <= cy < ncy:
+                    cc = cy * ncx + cx
+                    st = s.row_total[cy] + s.cell_start[cc]
+                    for q in range(st, st + s.cell_count[cc]):
+                        b = s.sorted_id[q]
+                        if b > a:
+                            d = s.x[b] - s.x[a]
+                            rr = m.radius[a] + m.radius[b] + margin
+                            if d.dot(d) < rr * rr:
+                                cnt += 1
+        out[a] = cnt
+        tot += cnt
+    return tot
+
+
+@ti.kernel
+def k_clear_cells(m: ti.template(), s: ti.template()):
+    for c in range(m.ncells_f[None]):
+        s.cell_count[c] = 0

@@ -1,0 +1,261 @@
+"""Memory layout of the solver (parameter, counter and record slots) and the small helpers
+every phase uses (rotations, fixed point, body velocities and effective masses).
+
+Reads: nothing (definitions only). Writes: nothing.
+
+Bodies
+------
+Floes ``0 .. N_LIVE-1`` have six degrees of freedom: surge, sway and yaw in the plane
+(``s.x``, ``s.psi``; ``s.v``, ``s.w``) and heave, roll and pitch (``s.z``: centroid height
+above its equilibrium height, m; ``s.th``: the tilt as a rotation vector about horizontal
+axes of {t}, rad; ``s.vz``, ``s.wh``). The orientation is ``R = R_tilt(th) R_z(psi)``.
+Body ``HULL`` (= capacity) is the vessel, which is planar (3 DOF): vertically it is held by
+its own buoyancy, stiff compared with the ice (its heave stiffness ``rho_w g A_wp`` is about
+1.5e4 times a floe's), so contacts see it as immovable in heave, roll and pitch; the vertical
+force and the roll and pitch moments the ice puts on it are recorded.
+
+Impulse totals ``s.P[buf, b, q]`` (int64 fixed point, ``FIX`` units per N s or N m s), with
+``q`` = :data:`PX_`, :data:`PY_`, :data:`LZ_` (planar linear and yaw impulse), :data:`QX_`,
+:data:`QY_`, :data:`QZ_` (the same for the pseudo-velocities of the split impulse), then
+:data:`PZ_`, :data:`LX_`, :data:`LY_` (heave and horizontal-axis angular impulse) and
+:data:`QPZ_`, :data:`QLX_`, :data:`QLY_` (their pseudo parts).
+"""
+
+import taichi as ti
+
+# ---- fixed point ---------------------------------------------------------------------------
+FIX = 2.0**40  # int64 units per N s (momentum) / per N m s (angular momentum)
+INV_FIX = 1.0 / FIX
+KE_FIX = 2.0**32  # int64 units per J
+
+# ---- model parameter slots (m.prm) ---------------------------------------------------------
+DT, RHO_W, DRAFT, C_LIN, C_SKIN, CUR_X, CUR_Y = 0, 1, 2, 3, 4, 5, 6
+MUS_II, MUD_II, MUS_IW, MUD_IW, MUS_IV, MUD_IV = 7, 8, 9, 10, 11, 12
+REST, REST_THR, SIG_C, THICK, TANK_L, TANK_W, CELL, MARGIN, SLOP, BETA = (
+    13, 14, 15, 16, 17, 18, 19, 20, 21, 22)
+HULL_R, VM1, VM2, VM3, VD1, VD2, VD3, MAX_SPEED, GRID_X0, GRID_Y0, SKIN = (
+    23, 24, 25, 26, 27, 28, 29, 30, 31, 32, 33)
+#: gravity (m/s^2), centroid height at equilibrium (m, {t}: z = 0 is the still water level),
+#: hull draught (m), heave and tilt damping ratios (-), vertical drag coefficient (-),
+#: breaking-load averaging time (s), largest tilt (rad), vertical sleep tolerance (m)
+GRAV, Z_EQ, HULL_D, HEAVE_ZETA, TILT_ZETA, C_VERT, BREAK_TAU, MAX_TILT, SLEEP_TOL = (
+    34, 35, 36, 37, 38, 39, 40, 41, 42)
+N_PRM = 48
+# ---- model int slots (m.gi) ----------------------------------------------------------------
+NCX, NCY, KH, HAS_HULL, SKIP_STILL, VERTICAL = 0, 1, 2, 3, 4, 5
+N_GI = 8
+# ---- state int slots (s.si) ----------------------------------------------------------------
+N_LIVE, N_OVERFLOW, N_FLAG, N_NAN, MODE, N_CRUSH, N_REBUILD, N_PAIR_OVF = range(8)
+N_SI = 10
+MODE_TOWING, MODE_DYNAMIC = 0, 1
+# ---- state diagnostics (s.sd, reset per advance) -------------------------------------------
+MAX_PEN, MAX_CRUSH, MAX_SPD, MAX_HULL_PEN = 0, 1, 2, 3
+N_SD = 4
+# ---- vessel control (s.ctrl) ---------------------------------------------------------------
+TAU_X, TAU_Y, TAU_N, TOW_X, TOW_Y, TOW_R = 0, 1, 2, 3, 4, 5
+N_CTRL = 8
+# ---- hull load accumulators (s.hacc, reset per advance) ------------------------------------
+#: H_VERT: [F_z, M_x, M_y] of the ice on the hull in {b} about the reference point at the
+#: waterline; H_UNDER: area of ice (m^2) touching the hull bottom, summed over the steps
+H_ICE, H_ABS, H_HYD, H_CAR, H_NSTEP, H_NUPREV, H_VERT, H_UNDER = 0, 3, 6, 9, 12, 13, 16, 19
+N_HACC = 20
+# ---- period report (s.rep, written by k_report) ----------------------------------------
+R_HACC = 0
+R_SI = R_HACC + N_HACC
+R_SD = R_SI + N_SI
+R_X, R_Y, R_PSI, R_VX, R_VY, R_W, R_KE = range(R_SD + N_SD, R_SD + N_SD + 7)
+N_REP = R_KE + 1
+# ---- impulse slots (s.P[buf, b, q]) --------------------------------------------------------
+PX_, PY_, LZ_, QX_, QY_, QZ_, PZ_, LX_, LY_, QPZ_, QLX_, QLY_ = range(12)
+N_P = 12
+# ---- contact record (s.cf[a, k] vector) ----------------------------------------------------
+NX, NY, NZ, RAX, RAY, RAZ, RBX, RBY, RBZ = range(9)
+SEP, LN, LT, LT2, LP, KN, KT, KT2, TGT, DN, DTG, DTG2, DP = range(9, 22)
+MUS, MUD, CAP, VZ, PX, PY, PZ, FR, FAX, FAY, FAZ, FBX, FBY, FBZ = range(22, 36)
+NCF = 36
+#: contact kinds (s.ck feature keys are per kind; ``s.cb`` holds the other body)
+# ---- flag record (s.flag_f[q] vector) ------------------------------------------------------
+FL_PX, FL_PY, FL_NX, FL_NY, FL_FZ = 0, 1, 2, 3, 4
+NFL = 5
+
+BIG = 1.0e30
+#: ``s.pe`` code of a neighbour pair whose bounding circles were apart (SAT axes are < 2048)
+PE_APART = 4095
+#: m; a pair is skipped on the motion bound only with this much to spare over the margin
+#: (far above the rounding of the bound in f32 or f64)
+MOTION_SAFETY = 5.0e-5
+#: m/s; a contact whose tangential relative velocity exceeds this at the end of a step is
+#: sliding (dynamic friction next step), otherwise sticking (static friction)
+SLIDE_EPS = 2.0e-3
+
+
+@ti.func
+def rot(psi, p):
+    c = ti.cos(psi)
+    s = ti.sin(psi)
+    return ti.Vector([c * p[0] - s * p[1], s * p[0] + c * p[1]])
+
+
+@ti.func
+def cross2(a, b):
+    return a[0] * b[1] - a[1] * b[0]
+
+
+@ti.func
+def to_fix(x):
+    return ti.cast(ti.round(x * FIX), ti.i64)
+
+
+@ti.func
+def tilt_matrix(th):
+    """Rotation matrix of the rotation vector ``(th_x, th_y, 0)`` (Rodrigues)."""
+    a = ti.sqrt(th[0] * th[0] + th[1] * th[1])
+    R = ti.Matrix.identity(float, 3)
+    if a > 0.0:
+        kx = th[0] / a
+        ky = th[1] / a
+        c = ti.cos(a)
+        sn = ti.sin(a)
+        C = 1.0 - c
+        R = ti.Matrix([[c + kx * kx * C, kx * ky * C, ky * sn],
+                       [kx * ky * C, c + ky * ky * C, -kx * sn],
+                       [-ky * sn, kx * sn, c]])
+    return R
+
+
+@ti.func
+def plane_gradient(th):
+    """Height gradient ``dz/dx, dz/dy`` of a floe's mid-plane tilted by ``th``."""
+    R = tilt_matrix(th)
+    nz = R[2, 2]
+    return ti.Vector([-R[0, 2] / nz, -R[1, 2] / nz])
+
+
+@ti.func
+def body_velocity(m: ti.template(), s: ti.template(), b, buf):
+    """Velocity ``(vx, vy, vz)``, angular rate ``(wx, wy, wz)`` and the pseudo ones of body
+    ``b`` from the predicted velocities plus the impulse totals in buffer ``buf``. Walls
+    (b < 0) are at rest; the vessel moves in the plane only."""
+    v = ti.Vector([0.0, 0.0, 0.0])
+    w = ti.Vector([0.0, 0.0, 0.0])
+    vp = ti.Vector([0.0, 0.0, 0.0])
+    wp = ti.Vector([0.0, 0.0, 0.0])
+    if b >= 0:
+        P = ti.Vector([ti.cast(s.P[buf, b, PX_], float), ti.cast(s.P[buf, b, PY_], float)]
+                      ) * INV_FIX
+        L = ti.cast(s.P[buf, b, LZ_], float) * INV_FIX
+        Pp = ti.Vector([ti.cast(s.P[buf, b, QX_], float),
+                        ti.cast(s.P[buf, b, QY_], float)]) * INV_FIX
+        Lp = ti.cast(s.P[buf, b, QZ_], float) * INV_FIX
+        if b == s.hull_index:
+            Mi = s.hull_invM[None]
+            vh = s.v0[b] + Mi @ P
+            vph = Mi @ Pp
+            v = ti.Vector([vh[0], vh[1], 0.0])
+            w = ti.Vector([0.0, 0.0, s.w0[b] + s.hull_invI[None] * L])
+            vp = ti.Vector([vph[0], vph[1], 0.0])
+            wp = ti.Vector([0.0, 0.0, s.hull_invI[None] * Lp])
+        else:
+            im = m.inv_m[b]
+            ii = m.inv_i[b]
+            ih = m.inv_ih[b]
+            imz = im * ti.cast(m.gi[VERTICAL], float)  # 0: locked to the plane
+            ih = ih * ti.cast(m.gi[VERTICAL], float)
+            Pz = ti.cast(s.P[buf, b, PZ_], float) * INV_FIX
+            Lx = ti.cast(s.P[buf, b, LX_], float) * INV_FIX
+            Ly = ti.cast(s.P[buf, b, LY_], float) * INV_FIX
+            Qz = ti.cast(s.P[buf, b, QPZ_], float) * INV_FIX
+            Qx = ti.cast(s.P[buf, b, QLX_], float) * INV_FIX
+            Qy = ti.cast(s.P[buf, b, QLY_], float) * INV_FIX
+            v = ti.Vector([s.v0[b][0] + im * P[0], s.v0[b][1] + im * P[1],
+                           s.vz0[b] + imz * Pz])
+            w = ti.Vector([s.wh0[b][0] + ih * Lx, s.wh0[b][1] + ih * Ly,
+                           s.w0[b] + ii * L])
+            vp = ti.Vector([im * Pp[0], im * Pp[1], imz * Qz])
+            wp = ti.Vector([ih * Qx, ih * Qy, ii * Lp])
+    return v, w, vp, wp
+
+
+@ti.func
+def point_velocity(v, w, r):
+    """Velocity of the point at offset ``r`` of a body moving with ``v``, ``w``."""
+    return v + w.cross(r)
+
+
+@ti.func
+def body_eff_mass(m: ti.template(), s: ti.template(), b, r, n):
+    """``n^T M_b^-1 n + (r x n)^T I_b^-1 (r x n)`` times the body's mass-splitting count
+    (3-D; the vessel contributes its planar mobility only)."""
+    k = 0.0
+    if b >= 0:
+        rn = r.cross(n)
+        cnt = ti.cast(ti.max(s.ninc[b], 1), float)
+        if b == s.hull_index:
+            nh = ti.Vector([n[0], n[1]])
+            k = (nh.dot(s.hull_invM[None] @ nh) + rn[2] * rn[2] * s.hull_invI[None]) * cnt
+        else:
+            vf = ti.cast(m.gi[VERTICAL], float)  # 0: locked to the plane
+            k = (m.inv_m[b] * (n[0] * n[0] + n[1] * n[1] + vf * n[2] * n[2])
+                 + (rn[0] * rn[0] + rn[1] * rn[1]) * m.inv_ih[b] * vf
+                 + rn[2] * rn[2] * m.inv_i[b]) * cnt
+    return k
+
+
+@ti.func
+def add_impulse(s: ti.template(), buf, b, J, L, Jp, Lp, sign: ti.template()):
+    """Add ``sign`` times the impulse ``J`` with angular impulse ``L`` (about the body's
+    centroid, or the vessel's reference point) and the pseudo impulse ``Jp``, ``Lp`` to the
+    fixed-point totals of body ``b`` (no-op for walls, b < 0)."""
+    if b >= 0:
+        ti.atomic_add(s.P[buf, b, PX_], sign * to_fix(J[0]))
+        ti.atomic_add(s.P[buf, b, PY_], sign * to_fix(J[1]))
+        ti.atomic_add(s.P[buf, b, LZ_], sign * to_fix(L[2]))
+        ti.atomic_add(s.P[buf, b, PZ_], sign * to_fix(J[2]))
+        ti.atomic_add(s.P[buf, b, LX_], sign * to_fix(L[0]))
+        ti.atomic_add(s.P[buf, b, LY_], sign * to_fix(L[1]))
+        if Jp[0] != 0.0 or Jp[1] != 0.0 or Jp[2] != 0.0:
+            ti.atomic_add(s.P[buf, b, QX_], sign * to_fix(Jp[0]))
+            ti.atomic_add(s.P[buf, b, QY_], sign * to_fix(Jp[1]))
+            ti.atomic_add(s.P[buf, b, QZ_], sign * to_fix(Lp[2]))
+            ti.atomic_add(s.P[buf, b, QPZ_], sign * to_fix(Jp[2]))
+            ti.atomic_add(s.P[buf, b, QLX_], sign * to_fix(Lp[0]))
+            ti.atomic_add(s.P[buf, b, QLY_], sign * to_fix(Lp[1]))
+
+
+@ti.func
+def predicted_motion(m: ti.template(), s: ti.template(), b):
+    """Predicted velocity and angular rate (3-D, before the contact impulses) of body b."""
+    v = ti.Vector([0.0, 0.0, 0.0])
+    w = ti.Vector([0.0, 0.0, 0.0])
+    if b >= 0:
+        v = ti.Vector([s.v0[b][0], s.v0[b][1], 0.0])
+        w = ti.Vector([0.0, 0.0, s.w0[b]])
+        if b != s.hull_index:
+            v[2] = s.vz0[b]
+            w[0] = s.wh0[b][0]
+            w[1] = s.wh0[b][1]
+    return v, w
+
+
+@ti.func
+def body_origin(m: ti.template(), s: ti.template(), b):
+    """3-D point about which body ``b``'s angular impulses are taken: a floe's centroid, the
+    vessel's reference point at the waterline, the origin for walls."""
+    o = ti.Vector([0.0, 0.0, 0.0])
+    if b >= 0:
+        o = ti.Vector([s.x[b][0], s.x[b][1], 0.0])
+        if b != s.hull_index:
+            o[2] = m.prm[Z_EQ] + s.z[b]
+    return o
+
+
+@ti.func
+def tangent_basis(n):
+    """Unit tangents ``t1`` (horizontal, along the waterline of the contact) and
+    ``t2 = n x t1`` of a 3-D unit normal ``n``."""
+    h = ti.sqrt(n[0] * n[0] + n[1] * n[1])
+    t1 = ti.Vector([1.0, 0.0, 0.0])
+    if h > 1.0e-9:
+        t1 = ti.Vector([-n[1] / h, n[0] / h, 0.0])
+    t2 = n.cross(t1)
+    return t1, t2

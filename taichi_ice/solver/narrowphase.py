@@ -1,0 +1,756 @@
+"""Phase: narrow phase (contact detection and contact records), in 3-D.
+
+Reads: ``m`` (floe polygons, hull planes and corners, materials), ``s.x, s.psi, s.z, s.th``
+(poses), the neighbour lists ``s.pl`` and the grid (broad phase), the predicted velocities
+``s.v0, s.w0, s.vz0, s.wh0``, last step's contact impulses ``s.pk, s.pw`` (warm start).
+Writes: world geometry ``s.wv, s.wn, s.hn3w, s.hcw``; the contacts of each floe ``s.cf, s.cb,
+s.ck, s.cn``; the warm-start impulses into buffer 1 of ``s.P``; ``s.ninc`` (contacts per body,
+for mass splitting); the pair cache ``s.pe, s.ps``; diagnostics ``s.sd[MAX_PEN]``.
+
+Geometry
+--------
+A floe is a thin prism (thickness ``h``) tilted by ``s.th``. Its *projected* polygon (the
+mid-plane vertices' horizontal positions; exact for a level floe) is what the planar
+separating-axis test (SAT) and the reference-face clipping use, as before; the vertical is
+added per contact point:
+
+* **Floe-floe** (capsule-edge law). At a contact point ``p`` of the planar manifold with
+  horizontal separation ``s`` (< 0: the projections overlap) and normal ``n_h``, let ``dz`` be
+  the height of floe a's mid-plane above floe b's at ``p``. Each floe's edge is taken as
+  rounded with radius ``h/2``; the gap between the two rounded plates and the contact normal
+  (from b to a) are, in the vertical plane of ``n_h``,
+
+      u = max(s + h, 0),   gap = sqrt(u^2 + dz^2) - h,   n = (u n_h, dz) / sqrt(u^2 + dz^2).
+
+  Level floes (``dz = 0``) give ``gap = s``, ``n = n_h``: the planar contact, exactly. A floe
+  riding on another (``s + h < 0``) gets a face contact ``n = sign(dz) e_z``, gap ``|dz| - h``,
+  continuously: a floe can be pushed under another (rafting), and floes at different heights
+  that do not touch (``gap > margin``) do not interact (a floe under the hull passes beneath
+  the surface floes).
+* **Floe-hull.** The hull is the convex solid bounded by the planes of its side faces (the
+  waterline edges with their 3-D normals ``n_k``, flared or wall-sided, continued above and
+  below the waterline) and the flat bottom ``z = -draught``. Its signed distance is
+  ``phi(p) = max(max_k n_k . (p - w_k), -z - D)`` (exact outside a face, a lower bound near
+  edges; 1-Lipschitz, so ``phi(centroid) - radius > margin`` rejects a floe at once). Each of
+  the floe's ``2 nv`` prism corners with ``phi <= margin`` is a point contact whose normal is
+  the nearest face's ``n_k`` (or ``-e_z`` under the bottom): a floe meeting a 45 degree flare
+  is pushed down and out along the true 3-D normal; a floe under the hull is held against the
+  bottom by its buoyancy. Sharp hull corners (the stem, the transom corners: turning angle >
+  15 deg) are also tested against the floe's faces at the floe's height, so the stem cannot
+  pierce a floe between its corners.
+* **Walls** are vertical planes; the contact point is on the floe's mid-plane.
+
+Contact record (``layout.NX ..``): the 3-D normal, the offsets of the point from each body's
+origin (:func:`layout.body_origin`), the separation, the accumulated normal, two friction and
+the pseudo impulses, the crushing cap, the friction coefficients and the patch-friction point.
+"""
+
+import taichi as ti
+
+from .layout import (
+    BIG,
+    CAP,
+    DN,
+    DP,
+    DTG,
+    DTG2,
+    FAX,
+    FAY,
+    FAZ,
+    FBX,
+    FBY,
+    FBZ,
+    FR,
+    HAS_HULL,
+    HULL_D,
+    HULL_R,
+    KH,
+    LN,
+    LT,
+    LT2,
+    MARGIN,
+    MAX_HULL_PEN,
+    MAX_PEN,
+    MOTION_SAFETY,
+    MUD,
+    MUD_II,
+    MUD_IV,
+    MUD_IW,
+    MUS,
+    MUS_II,
+    MUS_IV,
+    MUS_IW,
+    N_OVERFLOW,
+    N_PAIR_OVF,
+    N_LIVE,
+    N_REBUILD,
+    NCF,
+    NCX,
+    NCY,
+    NX,
+    NY,
+    NZ,
+    PE_APART,
+    PX,
+    PY,
+    PZ,
+    RAX,
+    RAY,
+    RAZ,
+    RBX,
+    RBY,
+    RBZ,
+    REST,
+    REST_THR,
+    SEP,
+    SIG_C,
+    SKIN,
+    SKIP_STILL,
+    TANK_L,
+    TANK_W,
+    TGT,
+    THICK,
+    VZ,
+    Z_EQ,
+    DT,
+    add_impulse,
+    body_origin,
+    plane_gradient,
+    point_velocity,
+    predicted_motion,
+    tangent_basis,
+    tilt_matrix,
+)
+
+
+# =============================================================================================
+# world geometry
+# =============================================================================================
+@ti.func
+def floe_world(m: ti.template(), s: ti.template(), a):
+    """Projected world vertices and edge normals of floe ``a`` into ``s.wv[a, :]``,
+    ``s.wn[a, :]`` (a level floe: its polygon rotated and moved; a tilted one: the horizontal
+    positions of its mid-plane vertices, normals from the projected edges)."""
+    p = s.x[a]
+    psi = s.psi[a]
+    c = ti.cos(psi)
+    sn = ti.sin(psi)
+    th = s.th[a]
+    if th[0] == 0.0 and th[1] == 0.0:
+        for k in range(m.nv[a]):
+            q = m.verts[a, k]
+            s.wv[a, k] = ti.Vector([p[0] + c * q[0] - sn * q[1], p[1] + sn * q[0] + c * q[1]])
+            e = m.nrm[a, k]
+            s.wn[a, k] = ti.Vector([c * e[0] - sn * e[1], sn * e[0] + c * e[1]])
+    else:
+        R = tilt_matrix(th)
+        n = m.nv[a]
+        for k in range(n):
+            q = m.verts[a, k]
+            qh = ti.Vector([c * q[0] - sn * q[1], sn * q[0] + c * q[1], 0.0])
+            r = R @ qh
+            s.wv[a, k] = ti.Vector([p[0] + r[0], p[1] + r[1]])
+        for k in range(n):
+            d = s.wv[a, (k + 1) % n] - s.wv[a, k]
+            ln = d.norm()
+            nn = ti.Vector([1.0, 0.0])
+            if ln > 0.0:
+                nn = ti.Vector([d[1], -d[0]]) / ln
+            s.wn[a, k] = nn
+
+
+@ti.func
+def hull_world(m: ti.template(), s: ti.template()):
+    """Hull waterline vertices, 2-D and 3-D face normals and corner descent directions in
+    {t} for this step."""
+    H = s.hull_index
+    p = s.x[H]
+    c = ti.cos(s.psi[H])
+    sn = ti.sin(s.psi[H])
+    for k in range(m.gi[KH]):
+        q = m.hull_v[k]
+        s.wv[H, k] = ti.Vector([p[0] + c * q[0] - sn * q[1], p[1] + sn * q[0] + c * q[1]])
+        e = m.hull_n[k]
+        s.wn[H, k] = ti.Vector([c * e[0] - sn * e[1], sn * e[0] + c * e[1]])
+        n3 = m.hull_n3[k]
+        s.hn3w[k] = ti.Vector([c * n3[0] - sn * n3[1], sn * n3[0] + c * n3[1], n3[2]])
+        dd = m.hull_cd[k]
+        s.hcw[k] = ti.Vector([c * dd[0] - sn * dd[1], sn * dd[0] + c * dd[1]])
+
+
+@ti.func
+def mid_height(m: ti.template(), s: ti.template(), a, p):
+    """Height (m, {t}) of floe ``a``'s mid-plane above the horizontal point ``p``."""
+    zc = m.prm[Z_EQ] + s.z[a]
+    th = s.th[a]
+    z = zc
+    if th[0] != 0.0 or th[1] != 0.0:
+        g = plane_gradient(th)
+        z = zc + g.dot(p - s.x[a])
+    return z
+
+
+# =============================================================================================
+# planar SAT (on the projected polygons)
+# =============================================================================================
+@ti.func
+def max_separation(s: ti.template(), A, ca, B, cb, margin):
+    """Largest separation of polygon B from the edge lines of polygon A (SAT), early exit."""
+    best = -BIG
+    be = 0
+    for e in range(ca):
+        nn = s.wn[A, e]
+        av = s.wv[A, e]
+        sm = BIG
+        for k in range(cb):
+            sm = ti.min(sm, nn.dot(s.wv[B, k] - av))
+        if sm > best:
+            best = sm
+            be = e
+        if sm > margin:
+            break
+    return be, best
+
+
+@ti.func
+def clip_pair(s: ti.template(), R, c_ref, e1, I, c_inc, margin):
+    """Reference-face clipping. Returns (count, n1 (out of ref), p1, s1, p2, s2, inc_edge).
+    ``margin`` here is the largest separation kept (the 3-D tests decide afterwards)."""
+    n1 = s.wn[R, e1]
+    v1 = s.wv[R, e1]
+    v2 = s.wv[R, (e1 + 1) % c_ref]
+    best = BIG
+    i1 = 0
+    for i in range(c_inc):
+        d = n1.dot(s.wn[I, i])
+        if d < best:
+            best = d
+            i1 = i
+    w1 = s.wv[I, i1]
+    w2 = s.wv[I, (i1 + 1) % c_inc]
+    t = ti.Vector([-n1[1], n1[0]])  # CCW tangent of the reference edge
+    ok = 1
+    d1 = t.dot(w1 - v1)
+    d2 = t.dot(w2 - v1)
+    if d1 < 0.0 and d2 < 0.0:
+        ok = 0
+    elif d1 < 0.0:
+        w1 = w1 + (w2 - w1) * (d1 / (d1 - d2))
+    elif d2 < 0.0:
+        w2 = w2 + (w1 - w2) * (d2 / (d2 - d1))
+    d1 = t.dot(w1 - v2)
+    d2 = t.dot(w2 - v2)
+    if d1 > 0.0 and d2 > 0.0:
+        ok = 0
+    elif d1 > 0.0:
+        w1 = w1 + (w2 - w1) * (d1 / (d1 - d2))
+    elif d2 > 0.0:
+        w2 = w2 + (w1 - w2) * (d2 / (d2 - d1))
+    s1 = n1.dot(w1 - v1)
+    s2 = n1.dot(w2 - v1)
+    cnt = 0
+    p1 = w1
+    p2 = w2
+    q1 = s1
+    q2 = s2
+    if ok == 1:
+        if s1 <= margin and s2 <= margin:
+            cnt = 2
+        elif s1 <= margin:
+            cnt = 1
+        elif s2 <= margin:
+            cnt = 1
+            p1 = w2
+            q1 = s2
+    return cnt, n1, p1, q1, p2, q2, i1
+
+
+@ti.func
+def polygon_contact(s: ti.template(), A, ca, B, cb, margin):
+    """Convex polygon A vs convex polygon B (world vertices in ``s.wv``).
+
+    SAT on the edge normals of both polygons (early exit on a separating axis), then
+    clipping of the incident edge against the reference edge (Box2D style).
+    Returns (count, n (from B to A), p1, s1, p2, s2, ref_is_a, edge_b, axis, feat,
+    sep_axis): contact points midway between the incident vertex and the reference face,
+    signed separations (< 0 is penetration), the edge of B involved, the separating axis
+    found (edge of A, or 1024 + edge of B; -1 when the polygons are within the margin; cached
+    for the next step), a feature id (the warm-starting key) and the separation along that
+    axis (> margin when ``axis >= 0``).
+    """
+    cnt = 0
+    n = ti.Vector([0.0, 0.0])
+    p1 = ti.Vector([0.0, 0.0])
+    p2 = ti.Vector([0.0, 0.0])
+    s1 = 0.0
+    s2 = 0.0
+    ref_a = 1
+    edge_b = 0
+    feat = 0
+    ea, sa = max_separation(s, A, ca, B, cb, margin)
+    axis = ea
+    sep_axis = sa
+    if sa <= margin:
+        eb, sb = max_separation(s, B, cb, A, ca, margin)
+        axis = 1024 + eb
+        sep_axis = sb
+        if sb <= margin:
+            axis = -1
+            n1 = ti.Vector([0.0, 0.0])
+            inc = 0
+            if sb > sa + 1.0e-5:
+                ref_a = 0
+                cnt, n1, p1, s1, p2, s2, inc = clip_pair(s, B, cb, eb, A, ca, BIG)
+                n = n1
+                edge_b = eb
+                feat = 1024 + eb * 32 + inc
+            else:
+                cnt, n1, p1, s1, p2, s2, inc = clip_pair(s, A, ca, ea, B, cb, BIG)
+                n = -n1
+                edge_b = inc
+                feat = ea * 32 + inc
+            p1 = p1 - 0.5 * s1 * n1
+            p2 = p2 - 0.5 * s2 * n1
+    return cnt, n, p1, s1, p2, s2, ref_a, edge_b, axis, feat, sep_axis
+
+
+@ti.func
+def axis_separation(s: ti.template(), A, ca, B, cb, axis):
+    """Separation along a cached SAT axis (``axis < 1024``: edge of A; else edge of B)."""
+    P = A
+    Q = B
+    cq = cb
+    e = axis
+    if axis >= 1024:
+        P = B
+        Q = A
+        cq = ca
+        e = axis - 1024
+    nn = s.wn[P, e]
+    av = s.wv[P, e]
+    sm = BIG
+    for k in range(cq):
+        sm = ti.min(sm, nn.dot(s.wv[Q, k] - av))
+    return sm
+
+
+# =============================================================================================
+# contact records
+# =============================================================================================
+@ti.func
+def write_contact(m: ti.template(), s: ti.template(), a, b, n, p, sep, length, npts, mus, mud,
+                  key, role, pm):
+    """Store one contact point of floe ``a`` with body ``b`` (slot order is irrelevant).
+
+    ``n`` is the 3-D unit normal from ``b`` to ``a``, ``p`` the 3-D point, ``sep`` the
+    separation along ``n`` (< 0: penetration), ``length`` the contact length along the face
+    (m), ``npts`` the manifold's point count, ``role`` the patch-friction role (1: single
+    point with its own friction rows; 2: first of two, carrying the patch rows at ``pm``;
+    0: second of two). ``key`` identifies the feature across steps: the impulses of the
+    previous step's contact with the same key (owned by ``a``) warm-start this one.
+    """
+    k = s.cn[a]
+    if k < s.cf.shape[1]:
+        s.cn[a] = k + 1
+        s.cb[a, k] = b
+        dt = m.prm[DT]
+        ra = p - body_origin(m, s, a)
+        rb = p - body_origin(m, s, b)
+        fa = pm - body_origin(m, s, a)
+        fb = pm - body_origin(m, s, b)
+        va, wa = predicted_motion(m, s, a)
+        vb, wb = predicted_motion(m, s, b)
+        vn0 = n.dot(point_velocity(va, wa, ra) - point_velocity(vb, wb, rb))
+        rest = 0.0
+        if vn0 < -m.prm[REST_THR] and sep + vn0 * dt < 0.0:
+            rest = -m.prm[REST] * vn0
+        tgt = ti.max(rest, -ti.max(sep, 0.0) / dt)
+        # crushing: the normal force is capped by sigma_c on the crushed area h * l / npts
+        h = m.prm[THICK]
+        ell = ti.max(length, 2.0 * ti.max(-sep, 0.0), h)
+        area = h * ell / ti.cast(npts, float)
+        cap = m.prm[SIG_C] * area * dt
+        rec = ti.Vector.zero(float, NCF)
+        rec[NX] = n[0]
+        rec[NY] = n[1]
+        rec[NZ] = n[2]
+        rec[RAX] = ra[0]
+        rec[RAY] = ra[1]
+        rec[RAZ] = ra[2]
+        rec[RBX] = rb[0]
+        rec[RBY] = rb[1]
+        rec[RBZ] = rb[2]
+        rec[SEP] = sep
+        rec[TGT] = tgt
+        rec[MUS] = mus
+        rec[MUD] = mud
+        rec[CAP] = cap
+        rec[VZ] = n[2]
+        rec[PX] = p[0]
+        rec[PY] = p[1]
+        rec[PZ] = p[2]
+        rec[FR] = role
+        rec[FAX] = fa[0]
+        rec[FAY] = fa[1]
+        rec[FAZ] = fa[2]
+        rec[FBX] = fb[0]
+        rec[FBY] = fb[1]
+        rec[FBZ] = fb[2]
+        # warm start: previous impulses of the same feature, applied as pass "-1"; friction
+        # limit: static while the contact sticks, dynamic once it slides
+        wn = 0.0
+        wt = 0.0
+        wt2 = 0.0
+        for kk in range(s.pcn[a]):
+            if s.pk[a, kk] == key:
+                w2 = s.pw[a, kk]
+                if w2[3] > 0.5:
+                    rec[MUS] = rec[MUD]
+                wn = ti.min(w2[0], cap)
+                if role > 0:
+                    lim = 2.0 * rec[MUS] * wn
+                    tl = ti.sqrt(w2[1] * w2[1] + w2[2] * w2[2])
+                    sc = 1.0
+                    if tl > lim:
+                        sc = lim / tl
+                    wt = w2[1] * sc
+                    wt2 = w2[2] * sc
+        s.ck[a, k] = key
+        rec[LN] = wn
+        rec[LT] = wt
+        rec[LT2] = wt2
+        rec[DN] = wn
+        rec[DTG] = wt
+        rec[DTG2] = wt2
+        s.cf[a, k] = rec
+        if wn != 0.0 or wt != 0.0 or wt2 != 0.0:
+            t1, t2 = tangent_basis(n)
+            Jn = wn * n
+            Jt = wt * t1 + wt2 * t2
+            z3 = ti.Vector([0.0, 0.0, 0.0])
+            add_impulse(s, 1, a, Jn + Jt, ra.cross(Jn) + fa.cross(Jt), z3, z3, 1)
+            add_impulse(s, 1, b, Jn + Jt, rb.cross(Jn) + fb.cross(Jt), z3, z3, -1)
+        ti.atomic_add(s.ninc[a], 1)
+        if b >= 0:
+            ti.atomic_add(s.ninc[b], 1)
+        ti.atomic_max(s.sd[MAX_PEN], -sep)
+        if b == s.hull_index:
+            ti.atomic_max(s.sd[MAX_HULL_PEN], -sep)
+    else:
+        ti.atomic_add(s.si[N_OVERFLOW], 1)
+
+
+@ti.func
+def floe_pair_point(m: ti.template(), s: ti.template(), a, b, n2, p, sep):
+    """3-D normal, separation and point of a floe-floe contact at the planar manifold point
+    ``p`` (capsule-edge law, module docstring)."""
+    h = m.prm[THICK]
+    za = mid_height(m, s, a, p)
+    zb = mid_height(m, s, b, p)
+    dz = za - zb
+    n = ti.Vector([n2[0], n2[1], 0.0])
+    gap = sep
+    if dz != 0.0:
+        u = ti.max(sep + h, 0.0)
+        dist = ti.sqrt(u * u + dz * dz)
+        gap = dist - h
+        n = ti.Vector([n2[0] * u / dist, n2[1] * u / dist, dz / dist])
+    return n, gap, ti.Vector([p[0], p[1], 0.5 * (za + zb)])
+
+
+@ti.func
+def floe_pair_manifold(m: ti.template(), s: ti.template(), a, b, cnt, n2, p1, s1, p2, s2,
+                       key1, key2):
+    """The 0-2 points of a floe-floe manifold, each kept if its 3-D gap is within the
+    margin; patch friction at the midpoint of the kept points."""
+    margin = m.prm[MARGIN]
+    na, ga, qa = floe_pair_point(m, s, a, b, n2, p1, s1)
+    nb, gb, qb = floe_pair_point(m, s, a, b, n2, p2, s2)
+    ka = cnt >= 1 and ga <= margin
+    kb = cnt >= 2 and gb <= margin
+    if (not ka) and kb:
+        na = nb
+        ga = gb
+        qa = qb
+        key1 = key2
+        ka = True
+        kb = False
+    if ka:
+        npts = 1
+        length = 0.0
+        pm = qa
+        if kb:
+            npts = 2
+            t = ti.Vector([-n2[1], n2[0]])
+            length = ti.abs(t.dot(p2 - p1))
+            pm = 0.5 * (qa + qb)
+        for j in range(npts):  # one inlined copy of write_contact
+            n = na
+            q = qa
+            g = ga
+            key = key1
+            role = npts
+            if j == 1:
+                n = nb
+                q = qb
+                g = gb
+                key = key2
+                role = 0
+            write_contact(m, s, a, b, n, q, g, length, npts, m.prm[MUS_II], m.prm[MUD_II],
+                          key, role, pm)
+
+
+@ti.func
+def wall_contacts(m: ti.template(), s: ti.template(), a, ca, n2, d0, margin, wl):
+    """Floe ``a`` (projected world vertices) vs the vertical wall ``n . p >= d0`` (n into
+    the tank): the two deepest vertices within the margin, at the floe's mid-plane."""
+    s1 = BIG
+    s2 = BIG
+    k1 = -1
+    k2 = -1
+    for k in range(ca):
+        sep = n2.dot(s.wv[a, k]) - d0
+        if sep <= margin:
+            if sep < s1:
+                s2 = s1
+                k2 = k1
+                s1 = sep
+                k1 = k
+            elif sep < s2:
+                s2 = sep
+                k2 = k
+    if k1 >= 0:
+        cnt = 1
+        if k2 >= 0:
+            cnt = 2
+        p1 = s.wv[a, k1] - 0.5 * s1 * n2
+        p2 = p1
+        if k2 >= 0:
+            p2 = s.wv[a, k2] - 0.5 * s2 * n2
+        n = ti.Vector([n2[0], n2[1], 0.0])
+        q1 = ti.Vector([p1[0], p1[1], mid_height(m, s, a, p1)])
+        q2 = ti.Vector([p2[0], p2[1], mid_height(m, s, a, p2)])
+        length = 0.0
+        pm = q1
+        if cnt == 2:
+            length = ti.abs(ti.Vector([-n2[1], n2[0]]).dot(p2 - p1))
+            pm = 0.5 * (q1 + q2)
+        for j in range(cnt):  # one inlined copy of write_contact
+            q = q1
+            sep = s1
+            key = -(wl * 64 + k1) - 10
+            role = cnt
+            if j == 1:
+                q = q2
+                sep = s2
+                key = -(wl * 64 + k2) - 10
+                role = 0
+            write_contact(m, s, a, -1, n, q, sep, length, cnt, m.prm[MUS_IW], m.prm[MUD_IW],
+                          key, role, pm)
+
+
+@ti.func
+def hull_distance(m: ti.template(), s: ti.template(), p):
+    """Signed distance bound ``phi`` of the 3-D point ``p`` from the hull solid and the face
+    that attains it (``KH`` = the bottom)."""
+    H = s.hull_index
+    best = -p[2] - m.prm[HULL_D]
+    kb = m.gi[KH]
+    for k in range(m.gi[KH]):
+        w = s.wv[H, k]
+        n3 = s.hn3w[k]
+        d = n3[0] * (p[0] - w[0]) + n3[1] * (p[1] - w[1]) + n3[2] * p[2]
+        if d > best:
+            best = d
+            kb = k
+    return best, kb
+
+
+@ti.func
+def hull_contacts(m: ti.template(), s: ti.template(), a, ca):
+    """Floe ``a`` against the 3-D hull: prism corners against the hull faces and bottom,
+    sharp hull corners against the floe's faces (module docstring)."""
+    margin = m.prm[MARGIN]
+    H = s.hull_index
+    h = m.prm[THICK]
+    zc = m.prm[Z_EQ] + s.z[a]
+    c0 = ti.Vector([s.x[a][0], s.x[a][1], zc])
+    phi0, _k0 = hull_distance(m, s, c0)
+    if phi0 - m.radius[a] - h <= margin:
+        mu_s = m.prm[MUS_IV]
+        mu_d = m.prm[MUD_IV]
+        R = tilt_matrix(s.th[a])
+        ps = s.psi[a]
+        cs = ti.cos(ps)
+        sn = ti.sin(ps)
+        zq = ti.min(ti.max(zc, -m.prm[HULL_D]), 0.0)
+        # candidates: the 2 nv prism corners, then the hull's corners (one write_contact)
+        for q in range(2 * ca + m.gi[KH]):
+            hit = 0
+            n = ti.Vector([0.0, 0.0, -1.0])
+            pc = c0
+            sep = 0.0
+            if q < 2 * ca:
+                k = q // 2
+                zz = -0.5 * h
+                if q % 2 == 1:
+                    zz = 0.5 * h
+                v = m.verts[a, k]
+                r = R @ ti.Vector([cs * v[0] - sn * v[1], sn * v[0] + cs * v[1], zz])
+                p = c0 + r
+                phi, kf = hull_distance(m, s, p)
+                if phi <= margin:
+                    hit = 1
+                    if kf < m.gi[KH]:
+                        n = s.hn3w[kf]
+                    pc = p - 0.5 * phi * n
+                    sep = phi
+            else:
+                # a sharp hull corner (at the floe's height) against the floe's faces
+                kc = q - 2 * ca
+                if m.hull_corner[kc] == 1:
+                    cpt = s.wv[H, kc] + zq * s.hcw[kc]
+                    zm = mid_height(m, s, a, cpt)
+                    if zm - 0.5 * h < 0.0 and zm + 0.5 * h > -m.prm[HULL_D]:
+                        best = -BIG
+                        eb = 0
+                        for e in range(ca):
+                            dd = s.wn[a, e].dot(cpt - s.wv[a, e])
+                            if dd > best:
+                                best = dd
+                                eb = e
+                        if best <= margin:
+                            hit = 1
+                            ne = s.wn[a, eb]
+                            n = ti.Vector([-ne[0], -ne[1], 0.0])
+                            pc = ti.Vector([cpt[0], cpt[1], zm])
+                            sep = best
+            if hit == 1:
+                write_contact(m, s, a, H, n, pc, sep, 0.0, 1, mu_s, mu_d,
+                              ((H + 2) * 2048 + q) * 2, 1, pc)
+
+
+# =============================================================================================
+# neighbour lists and the phase
+# =============================================================================================
+@ti.func
+def build_pair_list(m: ti.template(), s: ti.template(), a):
+    """Neighbour (Verlet) list of floe ``a``: floes ``b > a`` in the 3x3 grid cells whose
+    bounding circles come within ``margin + skin``. Rebuilt when a floe has moved more than
+    ``skin / 2`` since the last build (bounding circles are rotation invariant)."""
+    ncx = m.gi[NCX]
+    ncy = m.gi[NCY]
+    pa = s.x[a]
+    ra = m.radius[a] + m.prm[MARGIN] + m.prm[SKIN]
+    c = s.floe_cell[a]
+    cx0 = c % ncx
+    cy0 = c // ncx
+    KP = ti.static(s.pl.shape[1])
+    n = 0
+    for d9 in range(9):
+        cx = cx0 + d9 % 3 - 1
+        cy = cy0 + d9 // 3 - 1
+        if 0 <= cx < ncx and 0 <= cy < ncy:
+            cc = cy * ncx + cx
+            st = s.row_total[cy] + s.cell_start[cc]
+            for q in range(st, st + s.cell_count[cc]):
+                b = s.sorted_id[q]
+                if b > a:
+                    xyr = s.sorted_xyr[q]
+                    dx = xyr[0] - pa[0]
+                    dy = xyr[1] - pa[1]
+                    rr = ra + xyr[2]
+                    if dx * dx + dy * dy < rr * rr:
+                        if n < KP:
+                            s.pl[a, n] = b
+                            s.pe[a, n] = -1
+                            n += 1
+                        else:
+                            ti.atomic_add(s.si[N_PAIR_OVF], 1)
+    s.pn[a] = n
+    s.x_ref[a] = pa
+
+
+@ti.func
+def phase_narrowphase(m: ti.template(), s: ti.template(), serial: ti.template()):
+    margin = m.prm[MARGIN]
+    L = m.prm[TANK_L]
+    W = m.prm[TANK_W]
+    H = s.hull_index
+    ti.loop_config(serialize=serial)
+    for a in range(s.si[N_LIVE]):
+        ca = m.nv[a]
+        pa = s.x[a]
+        ra = m.radius[a]
+        sa_still = s.still[a] * m.gi[SKIP_STILL]
+        if s.si[N_REBUILD] == 1:
+            build_pair_list(m, s, a)
+        for q in range(s.pn[a]):
+            b = s.pl[a, q]
+            cached = s.pe[a, q]
+            skip = 0
+            # separated last step and neither floe has moved since: still separated
+            if cached >= 0 and sa_still == 1 and s.still[b] == 1:
+                skip = 1
+            elif cached >= 0 and m.gi[SKIP_STILL] == 1:
+                # motion bound: since the pair was found separated by ps[0], the separation
+                # tested (circle gap or SAT axis) fell by at most dD + dR * L
+                rec = s.ps[a, q]
+                dD = s.dacc[a] + s.dacc[b] - rec[1]
+                bound = rec[0] - dD
+                if cached < PE_APART:
+                    lever = rec[3] + ra + m.radius[b] + dD
+                    bound -= (s.racc[a] + s.racc[b] - rec[2]) * lever
+                if bound > margin + MOTION_SAFETY:
+                    skip = 1
+            dd = 0.0  # squared centre distance (when evaluated)
+            if skip == 0:
+                rb = m.radius[b]
+                d = s.x[b] - pa
+                rr = ra + rb + margin
+                dd = d.dot(d)
+                if dd >= rr * rr:
+                    skip = 1
+                    s.pe[a, q] = PE_APART
+                    dn = d.norm()
+                    s.ps[a, q] = ti.Vector([dn - ra - rb, s.dacc[a] + s.dacc[b],
+                                            s.racc[a] + s.racc[b], dn])
+                elif 0 <= cached < PE_APART:
+                    sax = axis_separation(s, a, ca, b, m.nv[b], cached)
+                    if sax > margin:
+                        skip = 1
+                        s.ps[a, q] = ti.Vector([sax, s.dacc[a] + s.dacc[b],
+                                                s.racc[a] + s.racc[b], ti.sqrt(dd)])
+            if skip == 0:
+                cnt, n, p1, s1, p2, s2, refa, eb, axis, feat, sax = polygon_contact(
+                    s, a, ca, b, m.nv[b], margin)
+                s.pe[a, q] = axis
+                if axis >= 0:
+                    s.ps[a, q] = ti.Vector([sax, s.dacc[a] + s.dacc[b],
+                                            s.racc[a] + s.racc[b], ti.sqrt(dd)])
+                k0 = ((b + 2) * 2048 + feat) * 2
+                floe_pair_manifold(m, s, a, b, cnt, n, p1, s1, p2, s2, k0, k0 + 1)
+        if m.gi[HAS_HULL] == 1:
+            d = s.x[H] - pa
+            rr = ra + m.prm[HULL_R] + margin + m.prm[THICK]
+            if d.dot(d) < rr * rr:
+                hull_contacts(m, s, a, ca)
+        # tank walls: x = 0, x = L, y = 0, y = -W (one inlined copy, runtime loop)
+        for wl in range(4):
+            wn = ti.Vector([1.0, 0.0])
+            d0 = 0.0
+            near = pa[0] - ra < margin
+            if wl == 1:
+                wn = ti.Vector([-1.0, 0.0])
+                d0 = -L
+                near = pa[0] + ra > L - margin
+            elif wl == 2:
+                wn = ti.Vector([0.0, -1.0])
+                d0 = 0.0
+                near = pa[1] + ra > -margin
+            elif wl == 3:
+                wn = ti.Vector([0.0, 1.0])
+                d0 = -W
+                near = pa[1] - ra < -W + margin
+            if near:
+                wall_contacts(m, s, a, ca, wn, d0, margin, wl)

@@ -1,0 +1,313 @@
+"""The third dimension: hydrostatics, vertical motions, the 3-D hull, rafting.
+
+Closed forms: the heave and pitch periods of a free floe, the equilibrium draught, a floe
+pushed down a flare by a hull against a wall (horizontal force = net buoyancy x
+cot(slope - friction angle)), a floe held under the hull bottom by (rho_w - rho_i) g V. A
+differential test checks the solver's exact immersed volume against an independent numpy
+integration (:mod:`.hydro_ref`).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from taichi_ice import (
+    FrictionParams,
+    IceParams,
+    IceTank,
+    SolverParams,
+    TankParams,
+    WaterParams,
+)
+from taichi_ice.hull import HullGeometry, edge_normals_from_slopes
+from taichi_ice.solver.hydro import k_hydrostatics
+
+from .conftest import hand_field, square
+from .hydro_ref import hydrostatics, potential_energy
+
+H = 0.0287
+RHO_W, RHO_I, G = 1000.0, 900.0, 9.81
+DRAFT = H * RHO_I / RHO_W
+Z_EQ = H / 2 - DRAFT
+#: undamped vertical motions (the closed forms have no damping)
+UNDAMPED = WaterParams(heave_damping_ratio=0.0, tilt_damping_ratio=0.0, vertical_drag=0.0)
+
+
+def box_hull(half_length=1.0, half_beam=1.0, slope_deg=45.0, draught=0.4):
+    """A box-shaped hull whose four sides all slope ``slope_deg`` from the vertical."""
+    v = np.array([[-half_length, -half_beam], [half_length, -half_beam],
+                  [half_length, half_beam], [-half_length, half_beam]])
+    n3 = edge_normals_from_slopes(v, np.full(4, math.radians(slope_deg)))
+    return HullGeometry("box", v, n3, draught)
+
+
+def one_floe_tank(side=0.5, water=UNDAMPED, solver=None, hull=None, pos=(5.0, -5.0),
+                  tank=(10.0, 10.0), **kw):
+    f = hand_field([square(side)], [pos])
+    return IceTank(f, hull, tank=TankParams(*tank), water=water,
+                   solver=solver or SolverParams(), **kw)
+
+
+def zero_crossing_period(x, dt):
+    """Mean period (s) from the upward zero crossings of a sampled signal (linear
+    interpolation between samples)."""
+    x = np.asarray(x)
+    i = np.nonzero((x[:-1] < 0) & (x[1:] >= 0))[0]
+    t = (i + x[i] / (x[i] - x[i + 1])) * dt
+    return float(np.mean(np.diff(t)))
+
+
+# ---- equilibrium ---------------------------------------------------------------------------
+def test_floes_at_rest_float_exactly_at_equilibrium_and_stay_still():
+    polys = [square(0.5), square(0.4), square(0.3)]
+    f = hand_field(polys, [[2.0, -2.0], [4.0, -2.0], [6.0, -2.0]], angles=[0.0, 0.3, 1.0])
+    tank = IceTank(f, None, tank=TankParams(8.0, 4.0))
+    tank.advance(1.0)
+    sn = tank.snapshot()
+    # exactly: the level closed form is zero at z = 0, so nothing ever moves
+    assert np.all(sn["heave"] == 0.0) and np.all(sn["roll"] == 0.0)
+    assert np.all(sn["pitch"] == 0.0) and np.all(sn["heave_rate"] == 0.0)
+    # the still-floe shortcut applies (pose bit-for-bit unchanged)
+    assert np.all(tank.s.still.to_numpy()[:3] == 1)
+    # and the state is the hydrostatic equilibrium: net force and moments zero, and the
+    # immersed volume (independent integration) is m / rho_w
+    for k in range(3):
+        fz, mx, my, vol = hydrostatics(f.vertices[k], 4, f.angle[k], Z_EQ, (0.0, 0.0), H,
+                                       RHO_W, RHO_I, sn["area"][k], n=400)
+        # midpoint rule on 400 x 400 cells: the volume is exact up to the polygon's
+        # rasterisation of the rotated squares, < 1e-3 relative
+        assert vol == pytest.approx(sn["mass"][k] / RHO_W, rel=1e-3)
+    tank.close()
+
+
+def test_disturbed_floe_settles_to_its_draught_and_sleeps():
+    tank = one_floe_tank(water=WaterParams())  # default damping
+    tank.set_floe_vertical(heave=[0.004], tilt=[[0.05, -0.03]])
+    tank.advance(20.0)
+    sn = tank.snapshot()
+    # damping ratio 0.2 at ~20 rad/s decays e^{-4 t}: after 20 s the floe is within the
+    # sleep tolerance (1e-7) and put back exactly at rest
+    assert sn["heave"][0] == 0.0 and sn["roll"][0] == 0.0 and sn["pitch"][0] == 0.0
+    assert sn["heave_rate"][0] == 0.0
+    tank.close()
+
+
+# ---- hydrostatics: differential test against the numpy reference ---------------------------
+def test_exact_immersed_volume_matches_independent_integration():
+    rng = np.random.default_rng(3)
+    n = 12
+    polys, pos = [], []
+    for k in range(n):
+        # convex polygons of 3-8 vertices, jittered from regular (no slivers: the
+        # reference's grid resolves them)
+        m = rng.integers(3, 9)
+        ang = (np.arange(m) + rng.uniform(-0.3, 0.3, m)) * 2 * np.pi / m
+        r = rng.uniform(0.2, 0.35, m)
+        p = np.column_stack([r * np.cos(ang), r * np.sin(ang)])
+        from scipy.spatial import ConvexHull
+
+        hv = p[ConvexHull(p).vertices]
+        from taichi_ice.model import polygon_properties
+
+        nv = len(hv)
+        _, c, _ = polygon_properties(hv[None], np.array([nv]))
+        hv = hv - c[0]
+        polys.append(np.vstack([hv, np.repeat(hv[-1:], 8 - nv, 0)]))
+        pos.append([1.0 + k, -1.0])
+    f = hand_field(polys, pos, angles=rng.uniform(-3, 3, n))
+    f.n_vertices = np.array([len(np.unique(p, axis=0)) for p in polys], dtype=np.int32)
+    tank = IceTank(f, None, tank=TankParams(float(n + 2), 2.0))
+    heave = rng.uniform(-1.5 * H, 1.5 * H, n)
+    tilt = rng.uniform(-0.8, 0.8, (n, 2))  # up to ~65 deg: far from small angles
+    tank.set_floe_vertical(heave=heave, tilt=tilt)
+    out = np.zeros((tank.capacity, 4))
+    k_hydrostatics(tank.m, tank.s, out)
+    sn = tank.snapshot()
+    for k in range(n):
+        ref = hydrostatics(sn["vertices_local"][k], int(sn["n_vertices"][k]), sn["angle"][k],
+                           Z_EQ + heave[k], tilt[k], H, RHO_W, RHO_I, sn["area"][k], n=700)
+        W = RHO_I * G * sn["area"][k] * H
+        # the reference's midpoint rule on 700 x 700 cells: < 0.3 % of the weight on the
+        # force, < 0.3 % of weight x radius on the moments
+        rad = float(np.abs(sn["vertices_local"][k]).max())
+        assert out[k, 3] == pytest.approx(ref[3], abs=3e-3 * sn["area"][k] * H)
+        assert out[k, 0] == pytest.approx(ref[0], abs=3e-3 * W)
+        assert out[k, 1] == pytest.approx(ref[1], abs=3e-3 * W * rad)
+        assert out[k, 2] == pytest.approx(ref[2], abs=3e-3 * W * rad)
+    tank.close()
+
+
+# ---- natural periods -----------------------------------------------------------------------
+def test_heave_natural_period():
+    dt = 0.002
+    tank = one_floe_tank(solver=SolverParams(dt=dt))
+    tank.set_floe_vertical(heave=[0.001])
+    z = []
+    for _ in range(1000):
+        tank.advance(dt)
+        z.append(tank.snapshot()["heave"][0])
+    T0 = 2 * math.pi * math.sqrt(RHO_I * H / (RHO_W * G))  # m / (rho_w g A) = rho_i h / rho_w g
+    # symplectic Euler lengthens the period by ~(w dt)^2 / 24 ~ 2e-5; sampling error of the
+    # zero crossings < 1e-3
+    assert zero_crossing_period(z, dt) == pytest.approx(T0, rel=2e-3)
+    # undamped and exactly harmonic while the floe stays partly immersed: no amplitude loss
+    assert max(z[-200:]) == pytest.approx(0.001, rel=2e-2)
+    tank.close()
+
+
+def test_pitch_natural_period():
+    dt = 0.002
+    L = 0.5
+    tank = one_floe_tank(side=L, solver=SolverParams(dt=dt))
+    tank.set_floe_vertical(tilt=[[0.0, 0.01]])
+    th = []
+    for _ in range(1000):
+        tank.advance(dt)
+        th.append(tank.snapshot()["pitch"][0])
+    m = RHO_I * H * L * L
+    inertia = m * L * L / 12 + m * H * H / 12
+    # small-angle restoring stiffness of a prism: rho_w g (J_wp - V BG), BG = (h - d) / 2
+    c55 = RHO_W * G * (L**4 / 12 - L * L * DRAFT * (H - DRAFT) / 2)
+    T0 = 2 * math.pi * math.sqrt(inertia / c55)
+    assert zero_crossing_period(th, dt) == pytest.approx(T0, rel=3e-3)
+    tank.close()
+
+
+# ---- the flare: pushed down against a wall ---------------------------------------------------
+@pytest.mark.parametrize("slope_deg", [45.0, 30.0])
+def test_floe_pushed_down_a_flare_force_closed_form(slope_deg):
+    """A hull with a flared side pushes a floe against the frictionless tank end wall: the
+    floe cannot move away horizontally, so the side pushes it down. In quasi-static
+    equilibrium the floe's net buoyancy B (from its actual immersed volume) is carried by the
+    hull face's normal force N and friction mu N (the floe slides down the face):
+    ``B = N (sin z - mu cos z)``, and the wall takes the horizontal part, which is the load on
+    the hull: ``X = -N (cos z + mu sin z) = -B cot(z - phi)``, ``tan phi = mu``."""
+    mu = 0.0976
+    L, side = 10.0, 0.4
+    hull = box_hull(slope_deg=slope_deg)
+    # the hull's +x face at the waterline is 1.0 m ahead of its reference point
+    x_floe = L - side / 2
+    f = hand_field([square(side)], [[x_floe, -2.0]])
+    fr = FrictionParams(ice_ice=(0.2, 0.2), ice_wall=(0.0, 0.0), ice_vessel=(mu, mu))
+    tank = IceTank(f, hull, tank=TankParams(L, 4.0), water=UNDAMPED, friction=fr,
+                   ice=IceParams(flexural_strength=1e12))
+    U = 0.002
+    x0 = L - side - 1.0 - 0.001
+    tank.reset_vessel([x0, -2.0, 0.0], [U, 0.0, 0.0], mode="towing")
+    checked = 0
+    for _ in range(30):
+        r = tank.advance(0.5, towing_velocity_t=[U, 0.0, 0.0])
+        sn = tank.snapshot()
+        fz, _, _, _ = hydrostatics(sn["vertices_local"][0], 4, sn["angle"][0],
+                                   Z_EQ + sn["heave"][0],
+                                   (sn["roll"][0], sn["pitch"][0]), H, RHO_W, RHO_I,
+                                   sn["area"][0], n=500)
+        if r.t >= 3.0 and fz > 0.5:  # past the first contact's transient, well pushed down
+            zeta = math.radians(slope_deg)
+            expect = -fz / math.tan(zeta - math.atan(mu))
+            # quasi-static: the floe's inertia at U = 2 mm/s and the period-mean of a 0.5 s
+            # window in which B grows ~2 %: 5 % of the load
+            assert r.tau_ice_b[0] == pytest.approx(expect, rel=0.05)
+            checked += 1
+    assert checked >= 5
+    assert r.max_hull_penetration < 2e-3  # slop + the speculative margin
+    tank.close()
+
+
+def test_floe_under_the_hull_is_held_against_the_bottom():
+    D = 0.4
+    hull = box_hull(half_length=1.5, half_beam=1.5, slope_deg=30.0, draught=D)
+    f = hand_field([square(0.5)], [[5.0, -5.0]])
+    tank = IceTank(f, hull, tank=TankParams(10.0, 10.0), ice=IceParams(flexural_strength=1e12))
+    tank.reset_vessel([5.0, -5.0, 0.0], [0.0, 0.0, 0.0], mode="towing")
+    # the floe's top just under the bottom plane
+    tank.set_floe_vertical(heave=[-D - H / 2 - Z_EQ - 0.002])
+    r = None
+    for _ in range(20):
+        r = tank.advance(0.5, towing_velocity_t=[0.0, 0.0, 0.0])
+    V = 0.5 * 0.5 * H
+    # the net buoyancy of the fully submerged floe presses on the bottom: on the hull, up
+    assert r.vertical_load_b[0] == pytest.approx((RHO_W - RHO_I) * G * V, rel=1e-3)
+    assert r.ice_area_under_hull == pytest.approx(0.25, rel=1e-9)
+    sn = tank.snapshot()
+    top = Z_EQ + sn["heave"][0] + H / 2
+    assert abs(top + D) < 2e-3 and abs(sn["roll"][0]) < 1e-6 and abs(sn["pitch"][0]) < 1e-6
+    assert r.tau_ice_b == pytest.approx(np.zeros(3), abs=1e-9)  # no planar load at rest
+    tank.close()
+
+
+# ---- floe-floe in 3-D ----------------------------------------------------------------------
+def test_submerged_floe_passes_under_a_surface_floe():
+    f = hand_field([square(0.4), square(0.4)], [[2.0, -1.0], [2.2, -1.0]])
+    tank = IceTank(f, None, tank=TankParams(4.0, 2.0), water=WaterParams())
+    tank.set_floe_vertical(heave=[-0.2, 0.0])  # floe 0 held 0.2 m down (rising)
+    tank.advance(0.01)
+    c = tank.contacts()
+    assert not np.any((c["a"] == 0) & (c["b"] == 1))  # overlapping in plan, not in 3-D
+    tank.close()
+
+
+def test_rafting_a_floe_pushed_under_another():
+    """A floe whose top lies at the other's bottom is pushed sideways under it: it slides
+    under (face contact, vertical normal), and ends held up against the other's bottom."""
+    # floe 1 rests against the tank's end wall (x = 4), floe 0 is driven at 0.1 m/s under it
+    f = hand_field([square(0.4), square(0.4)], [[3.4, -1.0], [3.8, -1.0]])
+    tank = IceTank(f, None, tank=TankParams(4.0, 2.0), water=WaterParams(),
+                   ice=IceParams(flexural_strength=1e12))
+    tank.set_floe_vertical(heave=[-H - 0.001, 0.0])
+    for _ in range(60):  # 3 s at 0.1 m/s: 0.3 m of travel, floe 0 would end 0.1 m behind 1
+        tank.set_floe_velocity(np.array([[0.1, 0.0], tank.snapshot()["velocity_t"][1]]))
+        tank.advance(0.05)
+    sn = tank.snapshot()
+    dx = sn["position_t"][1, 0] - sn["position_t"][0, 0]
+    assert dx < 0.15  # floe 0 went on under floe 1 (it started 0.4 m behind, edge to edge)
+    # the plates' mid-planes (tilted) at the middle of the overlap, one plate apart there
+    from taichi_ice.tank import _plane_gradient
+
+    x_mid = 0.5 * ((sn["position_t"][1, 0] - 0.2) + (sn["position_t"][0, 0] + 0.2))
+    zm = [Z_EQ + sn["heave"][k] + _plane_gradient((sn["roll"][k], sn["pitch"][k]))[0]
+          * (x_mid - sn["position_t"][k, 0]) for k in range(2)]
+    gap = (zm[1] - H / 2) - (zm[0] + H / 2)
+    # vertically apart, within the contact margin (2 mm) and the slop (0.5 mm) plus the
+    # plates' flex-free rigid-corner approximation (the contact points are on the edges)
+    assert -3e-3 < gap < 3e-3
+    assert sn["heave"][0] < -H / 2  # floe 0 is still down, under floe 1
+    tank.close()
+
+
+# ---- energy ----------------------------------------------------------------------------------
+def test_no_energy_gain_in_a_closed_tank():
+    rng = np.random.default_rng(5)
+    n = 16
+    pos = np.column_stack([0.5 + 0.6 * (np.arange(n) % 4), -0.5 - 0.6 * (np.arange(n) // 4)])
+    f = hand_field([square(0.45)] * n, pos)
+    tank = IceTank(f, None, tank=TankParams(2.5, 2.5),
+                   water=WaterParams(linear_form_drag=0.0, angular_form_drag=0.0,
+                                     skin_friction=0.0, heave_damping_ratio=0.0,
+                                     tilt_damping_ratio=0.0, vertical_drag=0.0),
+                   ice=IceParams(flexural_strength=1e12, restitution=0.0))
+    tank.set_floe_velocity(rng.normal(0, 0.2, (n, 2)), rng.normal(0, 0.5, n))
+    tank.set_floe_vertical(heave=rng.uniform(-0.004, 0.004, n),
+                           tilt=rng.uniform(-0.04, 0.04, (n, 2)))
+
+    def energy():
+        sn = tank.snapshot()
+        ke = tank.kinetic_energy()
+        pe = sum(potential_energy(sn["vertices_local"][k], 4, sn["angle"][k],
+                                  Z_EQ + sn["heave"][k], (sn["roll"][k], sn["pitch"][k]), H,
+                                  RHO_W, sn["mass"][k], Z_EQ, n=120) for k in range(n))
+        return ke + pe
+
+    e0 = energy()
+    es = []
+    for _ in range(10):
+        tank.advance(0.2)
+        es.append(energy())
+    # symplectic Euler keeps a modified energy: the true one oscillates by ~(w dt)^2 / 8 of
+    # the vertical energy (0.5 %); the PE quadrature on 120 x 120 cells adds < 0.5 %
+    assert max(es) <= e0 * 1.01
+    assert es[-1] < e0  # the contacts dissipate
+    tank.close()
