@@ -83,8 +83,15 @@ def build_field(sc: Scenario, hull=None, eta_t0: np.ndarray | None = None):
                                min=fs.min, max=fs.max)
     where = sc.path or "<scenario>"
     if sc.ice.concentration <= 0.0:
-        raise ScenarioError([f"{where}: ice.concentration: 0 means open water; the ice tank needs"
-                             " ice (use `icetank openwater` for open-water runs)"])
+        # open water: an empty field (a calm-water resistance run; the ice load is zero)
+        from taichi_ice.field import IceField
+
+        mv = int(sc.ice.max_vertices)
+        return IceField(vertices=np.zeros((0, mv, 2)), n_vertices=np.zeros(0, np.int32),
+                        position_t=np.zeros((0, 2)), angle=np.zeros(0), area=np.zeros(0),
+                        thickness=sc.ice.thickness, tank_length=sc.tank.length,
+                        tank_width=sc.tank.width, target_concentration=0.0,
+                        seed=sc.ice.seed), hull, eta_t0
     try:
         field = generate_ice_field(
             sc.tank.length, sc.tank.width, sc.ice.concentration, sc.ice.thickness, fsd,
@@ -141,12 +148,18 @@ def tank_params(sc: Scenario) -> dict:
         water=tic.WaterParams(
             density=sc.water.density, linear_form_drag=sc.water.linear_form_drag,
             angular_form_drag=sc.water.angular_form_drag, skin_friction=sc.water.skin_friction,
-            current=tuple(sc.water.current),
+            current=tuple(sc.water.current), gravity=sc.water.gravity,
+            vertical_drag=sc.water.vertical_drag,
+            heave_damping_ratio=sc.water.heave_damping_ratio,
+            tilt_damping_ratio=sc.water.tilt_damping_ratio,
         ),
         vessel=tic.VesselParams(mass=tuple(sc.vessel.mass), damping=tuple(sc.vessel.damping)),
         solver=tic.SolverParams(dt=sc.solver.dt, iterations=sc.solver.iterations,
                                 capacity_factor=sc.solver.capacity_factor,
                                 cpu_parallel=sc.solver.cpu_parallel,
+                                vertical=sc.solver.vertical,
+                                breaking_load_time=sc.solver.breaking_load_time,
+                                max_tilt_deg=sc.solver.max_tilt_deg,
                                 arch=sc.solver.arch, precision=sc.solver.precision),
     )
 

@@ -32,7 +32,14 @@ from icetank.build import (
     initial_pose_t,
 )
 from icetank.openwater import declare_signals, log_control
-from icetank.results import SignalLog, SnapshotLog, make_dataset, write_netcdf
+from icetank.results import (
+    HULL_3D_SIGNALS,
+    SignalLog,
+    SnapshotLog,
+    hull_3d_values,
+    make_dataset,
+    write_netcdf,
+)
 from icetank.runner import Progress, default_out, sigterm_as_interrupt
 from icetank.scenario import Scenario
 
@@ -47,6 +54,7 @@ PLANT_SIGNALS = {
     "crush_events": ((), "-", "", "contact-steps at the crushing cap in the period"),
     "max_penetration": ((), "m", "", "largest contact penetration in the period"),
     "kinetic_energy_ice": ((), "J", "", "kinetic energy of the ice"),
+    **HULL_3D_SIGNALS,
 }
 
 
@@ -159,7 +167,7 @@ class ClosedLoop:
                         tau_ice_b_max=res.tau_ice_b_max, tau_hydro_b=res.tau_hydro_b,
                         floe_count=res.n_floes, splits=res.splits,
                         crush_events=res.crush_events, max_penetration=res.max_penetration,
-                        kinetic_energy_ice=res.kinetic_energy_ice,
+                        kinetic_energy_ice=res.kinetic_energy_ice, **hull_3d_values(res),
                     )
                     err = math.hypot(out.eta_n[0] - self.app.setpoint_n[0],
                                      out.eta_n[1] - self.app.setpoint_n[1])

@@ -90,6 +90,24 @@ class SignalLog:
         return out
 
 
+#: signals of the 3-D ice load that the DP system does not see (the vessel is planar):
+#: name -> (shape, units, frame, long_name); :func:`hull_3d_values` reads them off a period
+HULL_3D_SIGNALS = {
+    "vertical_load_b": ((3,), "N, N m, N m", "b",
+                        "vertical force and roll and pitch moments of the ice on the hull, about "
+                        "the reference point at the waterline (period mean)"),
+    "ice_area_under_hull": ((), "m^2", "", "plan area of the floes touching the hull bottom "
+                            "(period mean)"),
+    "max_hull_penetration": ((), "m", "", "largest penetration of a floe into the hull volume "
+                             "in the period"),
+}
+
+
+def hull_3d_values(res) -> dict:
+    """The :data:`HULL_3D_SIGNALS` of one :class:`taichi_ice.AdvanceResult`."""
+    return {k: getattr(res, k) for k in HULL_3D_SIGNALS}
+
+
 @dataclass
 class SnapshotLog:
     """Ice-field snapshots: floe poses and shapes at a configurable interval."""
@@ -114,11 +132,15 @@ class SnapshotLog:
         nv = np.zeros((ns, nmax), np.int8)
         verts = np.full((ns, nmax, vmax, 2), np.nan, np.float32)
         count = np.zeros(ns, np.int32)
+        vert = {k: np.full((ns, nmax), np.nan, np.float32) for k in ("heave", "roll", "pitch")}
         for i, f in enumerate(self.frames):
             n = len(f["position_t"])
             count[i] = n
             pos[i, :n] = f["position_t"]
             ang[i, :n] = f["angle"]
+            for k in vert:
+                if k in f:
+                    vert[k][i, :n] = f[k]
             nv[i, :n] = f["n_vertices"]
             v = f["vertices_local"]
             verts[i, :n, : v.shape[1]] = v
@@ -132,6 +154,15 @@ class SnapshotLog:
                                             "long_name": "floe centroid"}),
             "floe_angle": xr.Variable(("snapshot", "floe"), ang,
                                       {"units": "rad", "frame": "t", "long_name": "floe yaw"}),
+            "floe_heave": xr.Variable(("snapshot", "floe"), vert["heave"],
+                                      {"units": "m", "frame": "t", "long_name":
+                                       "floe centroid height above its equilibrium height"}),
+            "floe_roll": xr.Variable(("snapshot", "floe"), vert["roll"],
+                                     {"units": "rad", "frame": "t", "long_name":
+                                      "floe tilt about the x axis of {t} (rotation vector)"}),
+            "floe_pitch": xr.Variable(("snapshot", "floe"), vert["pitch"],
+                                      {"units": "rad", "frame": "t", "long_name":
+                                       "floe tilt about the y axis of {t} (rotation vector)"}),
             "floe_n_vertices": xr.Variable(("snapshot", "floe"), nv,
                                            {"units": "-", "long_name": "polygon vertices"}),
             "floe_vertices_local": xr.Variable(

@@ -200,6 +200,17 @@ class Water:
     current: tuple[float, float] = spec(
         (0.0, 0.0), "m/s", "uniform current in {t}", lo=-10.0, hi=10.0, length=2
     )
+    gravity: float = spec(9.81, "m/s^2", "acceleration of gravity", lo=0.0, lo_open=True,
+                          hi=100.0)
+    vertical_drag: float = spec(
+        1.17, "-", "quadratic drag coefficient of a floe moving vertically (disk normal to the "
+        "flow, Hoerner 1965)", lo=0.0, hi=100.0)
+    heave_damping_ratio: float = spec(
+        0.2, "-", "linear heave damping of a floe, fraction of critical (assumed; stands in for "
+        "wave radiation)", lo=0.0, hi=2.0)
+    tilt_damping_ratio: float = spec(
+        0.2, "-", "linear roll/pitch damping of a floe, fraction of critical (assumed)", lo=0.0,
+        hi=2.0)
 
 
 @dataclass(frozen=True)
@@ -239,6 +250,14 @@ class Solver:
         False, doc="CPU only: one parallel loop per solver phase on all cores instead of whole "
         "control periods on one thread (slower on the 2-core reference machine except for very "
         "large fields where every floe moves; the results are bit-identical)")
+    vertical: bool = spec(
+        True, doc="floes move in heave, roll and pitch with hydrostatics (false: locked to the "
+        "plane, the planar solver, for comparisons)")
+    breaking_load_time: float = spec(
+        0.05, "s", "averaging time of the bending load that breaks a floe", lo=0.0,
+        lo_open=True, hi=10.0)
+    max_tilt_deg: float = spec(80.0, "deg", "largest tilt of a floe (floes do not turn over)",
+                               lo=10.0, hi=89.0)
 
 
 @dataclass(frozen=True)

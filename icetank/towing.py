@@ -11,7 +11,14 @@ import numpy as np
 
 from dp.frames import vec_n_to_b
 from icetank.build import build_field, build_hull, build_tank, init_taichi, initial_pose_t
-from icetank.results import SignalLog, SnapshotLog, make_dataset, write_netcdf
+from icetank.results import (
+    HULL_3D_SIGNALS,
+    SignalLog,
+    SnapshotLog,
+    hull_3d_values,
+    make_dataset,
+    write_netcdf,
+)
 from icetank.runner import Progress, default_out, sigterm_as_interrupt
 from icetank.scenario import Scenario
 
@@ -77,6 +84,8 @@ def run_towing(sc: Scenario, out: str | None = None, progress: bool = True,
     log.declare("tau_carriage_b", (3,), "N, N, N m", "b", "load the carriage applies")
     log.declare("floe_count", (), "-", "", "live floes")
     log.declare("splits", (), "-", "", "floe splits in the period")
+    for name, (shape, units, frame, long_name) in HULL_3D_SIGNALS.items():
+        log.declare(name, shape, units, frame, long_name)
     snaps = SnapshotLog()
     next_snap = 0.0
     floes_start = field.n_floes
@@ -94,7 +103,7 @@ def run_towing(sc: Scenario, out: str | None = None, progress: bool = True,
                 splits += int(res.splits)
                 log.append(t, eta_t=res.eta_t, tau_ice_b=res.tau_ice_b,
                            tau_hydro_b=res.tau_hydro_b, tau_carriage_b=res.tau_carriage_b,
-                           floe_count=res.n_floes, splits=res.splits)
+                           floe_count=res.n_floes, splits=res.splits, **hull_3d_values(res))
                 bar.update(t, X_ice=f"{res.tau_ice_b[0]:.2f}N")
         except KeyboardInterrupt:
             status, message = "interrupted", f"interrupted by the user at t = {t:.2f} s"

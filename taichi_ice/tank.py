@@ -215,9 +215,7 @@ class IceTank:
                              f"{self.water.density} (floating ice)")
         v = np.asarray(field.vertices, dtype=np.float64)
         nv = np.asarray(field.n_vertices, dtype=np.int32)
-        n0 = v.shape[0]
-        if n0 < 1:
-            raise ValueError("field has no floes")
+        n0 = v.shape[0]  # 0 is open water (a calm-water resistance run)
         self.thickness = float(self.ice.thickness if self.ice.thickness is not None
                                else field.thickness)
         self.draft = self.thickness * self.ice.density / self.water.density
@@ -226,7 +224,7 @@ class IceTank:
         self.capacity = cap
         mv = v.shape[1]
         mass, inertia, area, radius, k_rot = self._floe_props(v, nv)
-        self._max_radius = float(radius.max())
+        self._max_radius = float(radius.max()) if n0 else 0.5
         # hull
         self.has_hull = hull is not None
         if self.has_hull:

@@ -35,9 +35,12 @@ added per contact point:
   the floe's ``2 nv`` prism corners with ``phi <= margin`` is a point contact whose normal is
   the nearest face's ``n_k`` (or ``-e_z`` under the bottom): a floe meeting a 45 degree flare
   is pushed down and out along the true 3-D normal; a floe under the hull is held against the
-  bottom by its buoyancy. Sharp hull corners (the stem, the transom corners: turning angle >
-  15 deg) are also tested against the floe's faces at the floe's height, so the stem cannot
-  pierce a floe between its corners.
+  bottom by its buoyancy. Where a hull corner line (the edge between two side faces, sloping
+  with them) meets a floe edge between the floe's corners, an edge-edge contact is made: the
+  normal is the cross product of the two edges (so a flared corner pushes down too), the
+  separation is measured along it between the closest points, and the floe's point must lie
+  within the margin of the hull (``phi <= margin``). The hull's bottom corners are tested
+  against the floe's top face (a floe straddling the narrow bottom of a flared hull).
 * **Walls** are vertical planes; the contact point is on the floe's mid-plane.
 
 Contact record (``layout.NX ..``): the 3-D normal, the offsets of the point from each body's
@@ -51,7 +54,7 @@ from .layout import (
     BIG,
     CAP,
     DN,
-    DP,
+    DT,
     DTG,
     DTG2,
     FAX,
@@ -80,9 +83,9 @@ from .layout import (
     MUS_II,
     MUS_IV,
     MUS_IW,
+    N_LIVE,
     N_OVERFLOW,
     N_PAIR_OVF,
-    N_LIVE,
     N_REBUILD,
     NCF,
     NCX,
@@ -112,7 +115,6 @@ from .layout import (
     THICK,
     VZ,
     Z_EQ,
-    DT,
     add_impulse,
     body_origin,
     plane_gradient,
@@ -583,14 +585,19 @@ def hull_contacts(m: ti.template(), s: ti.template(), a, ca):
         ps = s.psi[a]
         cs = ti.cos(ps)
         sn = ti.sin(ps)
-        zq = ti.min(ti.max(zc, -m.prm[HULL_D]), 0.0)
-        # candidates: the 2 nv prism corners, then the hull's corners (one write_contact)
-        for q in range(2 * ca + m.gi[KH]):
+        D = m.prm[HULL_D]
+        KHn = m.gi[KH]
+        # candidates (one write_contact): the 2 nv prism corners against the hull's faces; the
+        # floe's 2 nv top and bottom edges against the hull's corner lines (edge-edge); the
+        # hull's bottom corners against the floe's top face
+        n1 = 2 * ca
+        n2 = n1 + 2 * ca * KHn
+        for q in range(n2 + KHn):
             hit = 0
             n = ti.Vector([0.0, 0.0, -1.0])
             pc = c0
             sep = 0.0
-            if q < 2 * ca:
+            if q < n1:
                 k = q // 2
                 zz = -0.5 * h
                 if q % 2 == 1:
@@ -601,30 +608,70 @@ def hull_contacts(m: ti.template(), s: ti.template(), a, ca):
                 phi, kf = hull_distance(m, s, p)
                 if phi <= margin:
                     hit = 1
-                    if kf < m.gi[KH]:
+                    if kf < KHn:
                         n = s.hn3w[kf]
                     pc = p - 0.5 * phi * n
                     sep = phi
+            elif q < n2:
+                qq = q - n1
+                e = qq // KHn  # floe edge: vertex e // 2 -> next, top (e odd) or bottom
+                j = qq % KHn  # hull corner line at waterline vertex j
+                k = e // 2
+                zz = -0.5 * h
+                if e % 2 == 1:
+                    zz = 0.5 * h
+                v0 = m.verts[a, k]
+                v1 = m.verts[a, (k + 1) % ca]
+                P0 = c0 + R @ ti.Vector([cs * v0[0] - sn * v0[1], sn * v0[0] + cs * v0[1], zz])
+                P1 = c0 + R @ ti.Vector([cs * v1[0] - sn * v1[1], sn * v1[0] + cs * v1[1], zz])
+                u = P1 - P0
+                wj = s.wv[H, j]
+                cdj = s.hcw[j]
+                vv = ti.Vector([cdj[0], cdj[1], 1.0])
+                Q0 = ti.Vector([wj[0], wj[1], 0.0])
+                nn = u.cross(vv)
+                ln = nn.norm()
+                if ln > 1.0e-9 * u.norm() * vv.norm():
+                    nn = nn / ln
+                    # orient out of the hull at that corner
+                    o = s.wn[H, j] + s.wn[H, (j + KHn - 1) % KHn]
+                    if nn[0] * o[0] + nn[1] * o[1] < 0.0:
+                        nn = -nn
+                    # closest points of the segment P0 + s u and the line Q0 + t vv
+                    w0 = P0 - Q0
+                    aa = u.dot(u)
+                    bb = u.dot(vv)
+                    cc = vv.dot(vv)
+                    dd = u.dot(w0)
+                    ee = vv.dot(w0)
+                    den = aa * cc - bb * bb
+                    sp = (bb * ee - cc * dd) / den
+                    tp = (aa * ee - bb * dd) / den
+                    if 0.0 <= sp <= 1.0 and -D <= tp:
+                        pf = P0 + sp * u
+                        ph = Q0 + tp * vv
+                        d = nn.dot(pf - ph)
+                        if -h <= d <= margin:
+                            phi, _kf = hull_distance(m, s, pf)
+                            if phi <= margin:
+                                hit = 1
+                                n = nn
+                                sep = d
+                                pc = 0.5 * (pf + ph)
             else:
-                # a sharp hull corner (at the floe's height) against the floe's faces
-                kc = q - 2 * ca
-                if m.hull_corner[kc] == 1:
-                    cpt = s.wv[H, kc] + zq * s.hcw[kc]
-                    zm = mid_height(m, s, a, cpt)
-                    if zm - 0.5 * h < 0.0 and zm + 0.5 * h > -m.prm[HULL_D]:
-                        best = -BIG
-                        eb = 0
-                        for e in range(ca):
-                            dd = s.wn[a, e].dot(cpt - s.wv[a, e])
-                            if dd > best:
-                                best = dd
-                                eb = e
-                        if best <= margin:
-                            hit = 1
-                            ne = s.wn[a, eb]
-                            n = ti.Vector([-ne[0], -ne[1], 0.0])
-                            pc = ti.Vector([cpt[0], cpt[1], zm])
-                            sep = best
+                # a bottom corner of the hull against the floe's top face
+                j = q - n2
+                bc = s.wv[H, j] - D * s.hcw[j]
+                best = -BIG
+                for e in range(ca):
+                    best = ti.max(best, s.wn[a, e].dot(bc - s.wv[a, e]))
+                if best <= 0.0:
+                    zt = mid_height(m, s, a, bc) + 0.5 * h
+                    d = -D - zt
+                    if -h <= d <= margin:
+                        hit = 1
+                        sep = d
+                        pc = ti.Vector([bc[0], bc[1], -D - 0.5 * d])
             if hit == 1:
                 write_contact(m, s, a, H, n, pc, sep, 0.0, 1, mu_s, mu_d,
                               ((H + 2) * 2048 + q) * 2, 1, pc)

@@ -61,9 +61,11 @@ def vessel_predict(m: ti.template(), s: ti.template()):
 
     Towing: the carriage prescribes ``[x_dot, y_dot, psi_dot]`` in {t} (kinematic, infinite
     mass for the ice). Dynamic (free running, DP): ``M nu_dot + C(nu) nu + D (nu - nu_c) = tau``
-    with ``C(nu) nu = [-m22 r v, m11 r u, (m22 - m11) u v]``, integrated with implicit damping:
-    ``nu* = (M + dt D)^-1 (M nu + dt (tau - C(nu) nu + D nu_c))``; the contact solve then adds
-    the ice impulses with the mass ``M``.
+    with ``C(nu) nu = [-m22 r v, m11 r u, (m22 - m11) u v]``, integrated with implicit damping
+    on the velocity held in {t}: since re-projecting that velocity on the turned body axes
+    already accounts for ``M S(r) nu``, the step subtracts ``C(nu) nu - M S(r) nu = [(m11 -
+    m22) r v, (m11 - m22) r u, (m22 - m11) u v]``; the contact solve then adds the ice
+    impulses with the mass ``M``.
     """
     H = s.hull_index
     for q in ti.static(range(N_P)):
@@ -95,8 +97,11 @@ def vessel_predict(m: ti.template(), s: ti.template()):
         d1 = m.prm[VD1]
         d2 = m.prm[VD2]
         d3 = m.prm[VD3]
-        cx = -m2 * r * vv
-        cy = m1 * r * u
+        # the velocity is kept in {t} and projected on the body axes every step, so the
+        # turning of {b} is already in it: subtract C(nu) nu - M S(r) nu, not C(nu) nu
+        # (zero for m11 = m22; the audit's ODE test caught the double count)
+        cx = (m1 - m2) * r * vv
+        cy = (m1 - m2) * r * u
         cn = (m2 - m1) * u * vv
         u1 = (m1 * u + dt * (s.ctrl[TAU_X] - cx + d1 * uc)) / (m1 + dt * d1)
         v1 = (m2 * vv + dt * (s.ctrl[TAU_Y] - cy + d2 * vc)) / (m2 + dt * d2)

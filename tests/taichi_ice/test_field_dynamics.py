@@ -108,7 +108,7 @@ def _tow_run(cpu_parallel=False, flexural_strength=None, with_stats=False, skip_
     return snap, np.array(loads)
 
 
-@pytest.mark.parametrize("flexural_strength", [None, 6.0e3],
+@pytest.mark.parametrize("flexural_strength", [None, 3.0e2],
                          ids=["no-breaking", "thin-ice-breaking"])
 def test_serial_path_equals_threaded_path(flexural_strength):
     """The one-thread path (whole periods in one launch, the CPU default) and the threaded
@@ -124,7 +124,7 @@ def test_serial_path_equals_threaded_path(flexural_strength):
     if flexural_strength is not None:
         assert st1["splits"] > 0
     assert (st1["splits"], st1["n_floes"]) == (st2["splits"], st2["n_floes"])
-    for k in ("position_t", "angle", "velocity_t", "omega"):
+    for k in ("position_t", "angle", "velocity_t", "omega", "heave", "roll", "pitch"):
         assert np.array_equal(s1[k], s2[k]), k
     assert np.array_equal(l1, l2)
 
@@ -133,12 +133,12 @@ def test_determinism_two_runs_identical():
     s1, l1 = _tow_run()
     s2, l2 = _tow_run()
     assert np.abs(l1).max() > 0.0  # the hull did push ice
-    for k in ("position_t", "angle", "velocity_t", "omega"):
+    for k in ("position_t", "angle", "velocity_t", "omega", "heave", "roll", "pitch"):
         assert np.array_equal(s1[k], s2[k]), k
     assert np.array_equal(l1, l2)
 
 
-@pytest.mark.parametrize("flexural_strength", [None, 6.0e3],
+@pytest.mark.parametrize("flexural_strength", [None, 3.0e2],
                          ids=["no-breaking", "thin-ice-breaking"])
 def test_still_floe_skips_are_exact(flexural_strength):
     """Floes whose pose the last step left bit-for-bit unchanged keep their world vertices,
@@ -150,7 +150,7 @@ def test_still_floe_skips_are_exact(flexural_strength):
     s2, l2, st2 = _tow_run(False, flexural_strength, with_stats=True, skip_still=False)
     assert np.abs(l1).max() > 0.0
     assert (st1["splits"], st1["n_floes"]) == (st2["splits"], st2["n_floes"])
-    for k in ("position_t", "angle", "velocity_t", "omega"):
+    for k in ("position_t", "angle", "velocity_t", "omega", "heave", "roll", "pitch"):
         assert np.array_equal(s1[k], s2[k]), k
     assert np.array_equal(l1, l2)
     # the shortcut did apply: most of the field never moved
@@ -180,6 +180,6 @@ def test_motion_bound_skip_is_exact_in_a_moving_field():
     s1, r1 = _stirred_run(True)
     s2, r2 = _stirred_run(False)
     assert r1.kinetic_energy_ice > 0.0
-    for k in ("position_t", "angle", "velocity_t", "omega"):
+    for k in ("position_t", "angle", "velocity_t", "omega", "heave", "roll", "pitch"):
         assert np.array_equal(s1[k], s2[k]), k
     assert r1.max_penetration == r2.max_penetration
