@@ -9,6 +9,9 @@ Public API::
     res = tank.advance(duration, tau_b=..., towing_velocity_t=...)
 """
 
+from .breaking import bending_capacity, breaking_distance, split_floe
+from .field import FloeSizeDistribution, IceField, generate_ice_field, standard_bench_field
+from .hull import HullGeometry, drillship_hull, load_hull
 from .params import (
     Friction,
     FrictionParams,
@@ -26,24 +29,8 @@ __all__ = [
     "IceTank", "AdvanceResult", "BreakEvent", "VESSEL_MODES",
     "TankParams", "IceParams", "Friction", "FrictionParams", "WaterParams", "VesselParams",
     "SolverParams",
+    "FloeSizeDistribution", "IceField", "generate_ice_field", "standard_bench_field",
+    "HullGeometry", "drillship_hull", "load_hull",
+    "bending_capacity", "breaking_distance", "split_floe",
 ]
 
-try:  # geometry modules (pure numpy; written by the geometry author)
-    from .field import FloeSizeDistribution, IceField, generate_ice_field, standard_bench_field
-
-    __all__ += ["FloeSizeDistribution", "IceField", "generate_ice_field",
-                "standard_bench_field"]
-except ImportError:  # pragma: no cover
-    pass
-try:
-    from .hull import HullGeometry, drillship_hull, load_hull
-
-    __all__ += ["HullGeometry", "drillship_hull", "load_hull"]
-except ImportError:  # pragma: no cover
-    pass
-try:
-    from .breaking import bending_capacity, breaking_distance, split_floe
-
-    __all__ += ["bending_capacity", "breaking_distance", "split_floe"]
-except ImportError:  # pragma: no cover
-    pass

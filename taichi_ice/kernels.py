@@ -1025,8 +1025,15 @@ def vessel_predict(m: ti.template(), s: ti.template()):
 
     Towing: the carriage prescribes ``[x_dot, y_dot, psi_dot]`` in {t} (kinematic, infinite
     mass for the ice). Dynamic (free running, DP): ``M nu_dot + C(nu) nu + D (nu - nu_c) = tau``
-    with ``C(nu) nu = [-m22 r v, m11 r u, (m22 - m11) u v]``, integrated with implicit damping:
-    ``nu* = (M + dt D)^-1 (M nu + dt (tau - C(nu) nu + D nu_c))``; the contact solve then adds
+    with ``C(nu) nu = [-m22 r v, m11 r u, (m22 - m11) u v]`` about the CG (the origin of {b}).
+    The state is the velocity in {t}, ``v_t = R(psi) nu``, re-projected on the body axes at
+    every step, so the turning of {b} is already in it: ``R^T dv_t/dt = nu_dot + S(r) nu``
+    with ``S(r) nu = [-r v, r u]``. The translational equation integrated here is therefore
+    ``M R^T dv_t/dt = tau - (C(nu) nu - M S(r) nu) - D (nu - nu_c)``, whose Coriolis part
+    ``C(nu) nu - M S(r) nu = [(m11 - m22) r v, (m11 - m22) r u]`` vanishes for m11 = m22
+    (the rigid body, eq. 28); subtracting the whole ``C(nu) nu`` as well would count the
+    turning of the frame twice. Implicit damping:
+    ``nu* = (M + dt D)^-1 (M nu + dt (tau - C'(nu) nu + D nu_c))``; the contact solve then adds
     the ice impulses with the mass ``M``.
     """
     H = s.hull_index
@@ -1058,8 +1065,9 @@ def vessel_predict(m: ti.template(), s: ti.template()):
         d1 = m.prm[VD1]
         d2 = m.prm[VD2]
         d3 = m.prm[VD3]
-        cx = -m2 * r * vv
-        cy = m1 * r * u
+        # C(nu) nu - M S(r) nu (see the docstring): the frame turning is in v_t already
+        cx = (m1 - m2) * r * vv
+        cy = (m1 - m2) * r * u
         cn = (m2 - m1) * u * vv
         u1 = (m1 * u + dt * (s.ctrl[TAU_X] - cx + d1 * uc)) / (m1 + dt * d1)
         v1 = (m2 * vv + dt * (s.ctrl[TAU_Y] - cy + d2 * vc)) / (m2 + dt * d2)
