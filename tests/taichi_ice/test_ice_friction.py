@@ -1,15 +1,16 @@
 """Ice-ice Coulomb friction: stick and slip between two floes (as the wall test does).
 
-Floe B (3.0 x 0.5 m, long enough that A never reaches its end) lies against the y = 0 wall, held there by a wall friction far above
-what is asked of it; floe A (0.5 m square) below it is pressed up against B by F_n and pulled
-along x by F_t = ratio mu_s F_n. A must stick for ratio < 1 and slide with Coulomb's
-acceleration (F_t - mu_d F_n) / m_A above it, B staying put in both cases.
+Floe B (3.0 x 0.5 m, long enough that A never reaches its end) lies against the y = 0 wall,
+held there by a wall friction far above what is asked of it; floe A (0.5 m square) below it
+is pressed up against B by F_n and pulled along x by F_t = ratio mu_s F_n. A must stick for
+ratio < 1 and slide with Coulomb's acceleration (F_t - mu_d F_n) / m_A above it, B staying
+put in both cases.
 
-Finding: the Jacobi contact solve needs more passes for this two-floe stack than the default
-10: with 10, a floe loaded to 0.9 mu_s slides (0.09 m/s after 1.2 s) and B creeps along the
-wall; 20 hold the sticking cases, and with A sliding at 2 mu_s B still creeps at 3e-5 m/s
-with 20 and < 1e-9 m/s with 50. The stick/slip law is checked at 50 passes; the default is kept as a strict xfail so
-that the test flips when the solver converges faster.
+Finding: the default 10 Jacobi passes hold the stick with a margin only. At 0.9 mu_s A sticks
+to 1e-13 m/s; at 0.99 mu_s it slides (0.36 m/s after 1.2 s), where 50 passes hold it. (With a
+lighter B, 1.0 m long, 10 passes let A slide even at 0.9 mu_s; 20 held it.) The near-limit
+case is kept as a strict xfail at the default so that it flips when the solver converges
+faster.
 """
 
 import numpy as np
@@ -32,6 +33,8 @@ MU_S, MU_D = 0.5, 0.3
 MU_WALL = 3.0
 #: sticking: A creeps by less than this speed (m/s) after 1 s
 STICK_SPEED_TOL = 1e-6
+#: B under a sliding A: the Jacobi residual of 10 passes lets it creep at ~1e-6 m/s
+B_CREEP_TOL = 1e-5
 #: sliding acceleration vs Coulomb's law, relative (10 Jacobi passes on a two-floe stack)
 SLIDE_RTOL = 0.02
 
@@ -41,7 +44,7 @@ def rectangle(a, b, n_pad=8):
     return np.vstack([v, np.repeat(v[-1:], n_pad - 4, axis=0)])
 
 
-#: Jacobi passes that hold the stack (see the module docstring)
+#: Jacobi passes that hold the stack at 0.99 mu_s (see the module docstring)
 CONVERGED_ITERATIONS = 50
 
 
@@ -65,10 +68,10 @@ def stack_run(ratio, iterations):
 
 @pytest.mark.parametrize("ratio", [0.5, 0.9, 1.2, 2.0])
 def test_floe_on_floe_stick_slip(ratio):
-    snap, v_a, ft, fn = stack_run(ratio, CONVERGED_ITERATIONS)
+    snap, v_a, ft, fn = stack_run(ratio, SolverParams().iterations)
     v = snap["velocity_t"]
     m_a = snap["mass"][0]
-    assert abs(v[1, 0]) < STICK_SPEED_TOL  # B is held by the wall
+    assert abs(v[1, 0]) < B_CREEP_TOL  # B is held by the wall
     if ratio < 1.0:
         assert abs(v[0, 0]) < STICK_SPEED_TOL
     else:
@@ -79,8 +82,13 @@ def test_floe_on_floe_stick_slip(ratio):
     assert np.all(np.abs(snap["omega"]) < 1e-3)
 
 
+def test_floe_on_floe_sticks_near_the_limit_with_more_passes():
+    snap, *_ = stack_run(0.99, CONVERGED_ITERATIONS)
+    assert np.all(np.abs(snap["velocity_t"][:, 0]) < STICK_SPEED_TOL)
+
+
 @pytest.mark.xfail(strict=True, reason="10 Jacobi passes do not hold a two-floe stack at "
-                   "0.9 mu_s (see the module docstring)")
-def test_floe_on_floe_sticks_at_default_iterations():
-    snap, *_ = stack_run(0.9, SolverParams().iterations)
+                   "0.99 mu_s (see the module docstring)")
+def test_floe_on_floe_sticks_near_the_limit_at_default_iterations():
+    snap, *_ = stack_run(0.99, SolverParams().iterations)
     assert np.all(np.abs(snap["velocity_t"][:, 0]) < STICK_SPEED_TOL)
