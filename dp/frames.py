@@ -9,7 +9,13 @@ Frames
     drift trajectory ``eta_id_t`` (the pose of {n} in {t}, Sec. 2.4). Treated as inertial
     (as in the paper). The DP vessel tracks a fixed pose in {n}.
 {b}
-    Body frame fixed to the vessel: x forward, y to starboard, z down (SNAME).
+    Body frame fixed to the vessel, origin at the centre of gravity (where ``M`` of eq. 28 is
+    diagonal): x forward, y to port, z up. The same right-handed, z-up convention holds in
+    {t} and {n} (x along the basin, y across it, tank y in [-width, 0]), in the hull files
+    and in Table 5 (thrusters 1 and 5, "Port", at y > 0). A positive heading or yaw rate
+    turns the bow to port (counter-clockwise seen from above), a positive yaw moment ``N``
+    does the same. The matrices are the SNAME ones; only the axes' names differ from the
+    z-down convention (x north, y east), which mirrors the picture but not the algebra.
 
 All poses are ``eta = [x, y, psi]`` (m, m, rad); body velocities ``nu = [u, v, r]``
 (m/s, m/s, rad/s). The yaw component of ``eta_id_t`` is zero for the drift generators of

@@ -368,9 +368,9 @@ class AllocationParams:
 class ThrusterParams:
     """Azimuth thruster arrangement (Table 5) and actuator dynamics (eq. 8).
 
-    Positions are in {b} (m) about the vessel's reference point. Table 5 labels +y as port
-    while SNAME {b} has y to starboard; the arrangement is mirror-symmetric, so the set of
-    positions is identical and only the port/starboard labels of thrusters 1/3 and 5/6 swap.
+    Positions are in {b} (m) about the vessel's reference point, the centre of gravity
+    (see :mod:`dp.frames`: x forward, y to port, z up, as Table 5 labels +y "Port"); Table 5
+    is read as given about that point.
 
     Attributes
     ----------

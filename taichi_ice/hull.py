@@ -30,9 +30,11 @@ The drillship (Table 4 of Kjerstad & Skjetne)
 (Table 4 gives no lines; these are ours):
 
 * Longitudinal layout: the waterline ends forward at FP (``x_FP = Lpp - x_ref`` from the
-  reference point) and extends ``LWL - Lpp`` = 0.54 m aft of AP. The reference point defaults to
-  midship, ``x_ref = Lpp / 2 = 3.065 m`` forward of AP (the CG, 3.18 m from AP, is then
-  0.115 m forward of it).
+  reference point) and extends ``LWL - Lpp`` = 0.54 m aft of AP. The reference point (the
+  origin of {b}) is the centre of gravity, ``x_ref = 3.18 m`` forward of AP (Table 4), i.e.
+  0.115 m forward of midship (``Lpp / 2 = 3.065 m``): the vessel model ``M = diag(m, m, I_z)``
+  of eq. (28) holds about the CG (no ``m x_g`` coupling terms), so the ice load, the thruster
+  positions of Table 5 and the tank's vessel dynamics all refer to that point.
 * Waterline: stern run (transom of half-width ``transom_fraction * B/2``, parabolic run),
   parallel midbody, parabolic bow entrance ending in a point at the stem:
   half-breadth ``y = B/2 (1 - xi^2)`` over the entrance (xi = 0 at the shoulder, 1 at the stem),
@@ -75,7 +77,12 @@ __all__ = [
     "edge_normals_from_slopes",
     "waterplane_coefficient_from_block",
     "SLOPE_LIMIT_DEG",
+    "ADS_CG_FROM_AP",
 ]
+
+#: Centre of gravity of the drillship forward of the aft perpendicular, m (Table 4); the
+#: default origin of {b}
+ADS_CG_FROM_AP = 3.18
 
 #: Allowed |slope from vertical| of a hull edge, deg (near-horizontal surfaces excluded).
 SLOPE_LIMIT_DEG = 85.0
@@ -310,7 +317,8 @@ def drillship_hull(
     lpp : float
         Length between perpendiculars, m (Table 4: 6.13).
     reference_from_ap : float, optional
-        Reference point (origin of {b}) forward of AP, m; default ``lpp / 2`` (midship).
+        Reference point (origin of {b}) forward of AP, m; default the centre of gravity,
+        :data:`ADS_CG_FROM_AP` = 3.18 m (Table 4), where ``M`` is diagonal.
     run_to_entrance : float
         Length of the stern run over the length of the bow entrance.
     transom_fraction : float
@@ -334,7 +342,7 @@ def drillship_hull(
         raise ValueError("n_bow and n_stern must be >= 1")
     cwp = (waterplane_coefficient if waterplane_coefficient is not None
            else waterplane_coefficient_from_block(block_coefficient))
-    x_ref = lpp / 2.0 if reference_from_ap is None else float(reference_from_ap)
+    x_ref = ADS_CG_FROM_AP if reference_from_ap is None else float(reference_from_ap)
     x_bow = lpp - x_ref
     x_stern = -(length - lpp) - x_ref
     half = beam / 2.0

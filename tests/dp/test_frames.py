@@ -88,3 +88,26 @@ def test_inputs_not_aliased():
     out = eta_n_from_t(eta_t, np.zeros(3))
     out[0] = 99.0
     assert eta_t[0] == 1.0
+
+
+def test_axes_are_y_to_port_z_up():
+    """{b}: x forward, y to port, z up (as the hull, the tank and Table 5 have it).
+
+    Table 5's "Port" thrusters (1 and 5) sit at y > 0. Pushing forward on a port thruster
+    turns the bow to starboard, i.e. a negative yaw moment when z is up (N = x fy - y fx);
+    a positive yaw rate turns the bow's direction from +x towards +y (counter-clockwise seen
+    from above). With z down (y to starboard) both signs would be the opposite.
+    """
+    from dp import ThrusterParams, thrust_configuration_matrix
+
+    p = ThrusterParams()
+    assert p.y[0] > 0 and p.y[4] > 0  # 1 Port-Bow, 5 Port-Stern
+    assert p.y[2] < 0 and p.y[5] < 0  # 3 Stb-Bow, 6 Stb-Stern
+    T = thrust_configuration_matrix(p.x, p.y)
+    u = np.zeros(12)
+    u[0] = 10.0  # thruster 1 pushes forward
+    assert (T @ u)[DOF.YAW] == pytest.approx(-p.y[0] * 10.0)
+    assert (T @ u)[DOF.YAW] < 0
+    # heading after a small positive yaw: the bow points towards +y of {n}
+    bow_n = R_nb(0.1) @ np.array([1.0, 0.0, 0.0])
+    assert bow_n[1] > 0

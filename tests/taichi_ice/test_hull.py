@@ -52,9 +52,10 @@ def test_main_particulars():
     a = v - np.roll(v, 1, axis=0)
     b = np.roll(v, -1, axis=0) - v
     assert np.all(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0] > 0)
-    # the waterline ends at FP forward (Lpp / 2 ahead of midship) and LWL - Lpp aft of AP
-    assert v[:, 0].max() == pytest.approx(6.13 / 2, abs=EXACT)
-    assert v[:, 0].min() == pytest.approx(-6.13 / 2 - (6.67 - 6.13), abs=EXACT)
+    # the origin of {b} is the CG, 3.18 m forward of AP (Table 4): the waterline ends at FP
+    # (Lpp - 3.18 ahead of it) forward and LWL - Lpp aft of AP
+    assert v[:, 0].max() == pytest.approx(6.13 - 3.18, abs=EXACT)
+    assert v[:, 0].min() == pytest.approx(-3.18 - (6.67 - 6.13), abs=EXACT)
     # port/starboard symmetry
     mirrored = np.sort((v * [1, -1]).round(12).view("f8,f8"), axis=0)
     assert np.array_equal(mirrored, np.sort(v.round(12).view("f8,f8"), axis=0))
@@ -125,7 +126,7 @@ def test_polygon_t_and_grown_polygon():
     h = drillship_hull()
     p = h.polygon_t([10.5, -4.5, math.pi / 2])
     stem = int(np.argmax(h.vertices_b[:, 0]))
-    np.testing.assert_allclose(p[stem], [10.5, -4.5 + 3.065], atol=EXACT)
+    np.testing.assert_allclose(p[stem], [10.5, -4.5 + 6.13 - 3.18], atol=EXACT)
     q = p - p[0]
     area = 0.5 * np.sum(q[:, 0] * np.roll(q[:, 1], -1) - q[:, 1] * np.roll(q[:, 0], -1))
     assert area == pytest.approx(h.area, rel=EXACT)
@@ -234,3 +235,16 @@ def test_geometry_validation():
         HullGeometry("cw", sq[::-1], n, 0.5)
     with pytest.raises(ValueError, match="unit"):
         HullGeometry("n", sq, 2 * n, 0.5)
+
+
+def test_reference_point_is_the_centre_of_gravity():
+    """M = diag(m, m, I_z) (eq. 28) holds about the CG only, so {b} has its origin there.
+
+    Table 4 puts the CG 3.18 m forward of AP, 0.115 m forward of midship (Lpp / 2): the
+    default hull's perpendiculars sit at x = -3.18 (AP) and 6.13 - 3.18 (FP), and an explicit
+    midship reference shifts every vertex by exactly those 0.115 m."""
+    h = drillship_hull()
+    assert "3.1800 m forward of AP" in h.description
+    mid = drillship_hull(reference_from_ap=6.13 / 2)
+    np.testing.assert_allclose(mid.vertices_b - h.vertices_b, [[0.115, 0.0]] * h.n_vertices,
+                               atol=1e-12)
