@@ -11,7 +11,7 @@ from .allocation import (
     thrust_configuration_matrix,
 )
 from .application import ControlApplication, ControlOutput
-from .controller import NonlinearPID, pid_closed_loop_poles
+from .controller import NonlinearPID, pid_bandwidth_hz, pid_closed_loop_poles
 from .drift import DriftState, EllipticDrift, LinearDrift, NoDrift, make_drift
 from .frames import DOF, R_bn, R_nb, wrap_angle
 from .observers import KalmanObserver, ObserverCost, PassiveObserver
@@ -67,6 +67,7 @@ __all__ = [
     "VesselModel",
     "make_allocator",
     "make_drift",
+    "pid_bandwidth_hz",
     "pid_closed_loop_poles",
     "simulate_openwater",
     "summarize",

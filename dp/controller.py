@@ -20,7 +20,7 @@ import numpy as np
 from .frames import vec_n_to_b, wrap_angle
 from .params import PIDParams, VesselModel
 
-__all__ = ["NonlinearPID", "pid_closed_loop_poles"]
+__all__ = ["NonlinearPID", "pid_closed_loop_poles", "pid_bandwidth_hz"]
 
 
 def pid_closed_loop_poles(vessel: VesselModel, params: PIDParams | None = None) -> np.ndarray:
@@ -34,6 +34,36 @@ def pid_closed_loop_poles(vessel: VesselModel, params: PIDParams | None = None) 
     for i in range(3):
         coeffs = [vessel.mass[i], vessel.damping[i] + p.Kd[i], p.Kp[i], p.Ki[i]]
         out[i] = np.sort_complex(np.roots(coeffs))
+    return out
+
+
+def pid_bandwidth_hz(vessel: VesselModel, params: PIDParams | None = None) -> np.ndarray:
+    """-3 dB bandwidth of the linearised position loop per DOF, Hz, shape (3,).
+
+    Per DOF the setpoint-to-position transfer function of eq. (26) on ``M s^2 + D s`` (psi = 0,
+    perfect state, ``nu_d = eta_d_dot`` from the reference filter, no feedforward) is
+
+        T(s) = (Kd s^2 + Kp s + Ki) / (M s^3 + (D + Kd) s^2 + Kp s + Ki),
+
+    and the bandwidth is the lowest frequency at which ``|T(j omega)|`` falls below
+    ``1 / sqrt(2)``. With Table 6 and eqs. (28)-(29): 0.088, 0.087 and 0.018 Hz, where the
+    paper states f_b = [1.83, 1.83, 1.45] Hz (see data/dypic/assumptions.toml).
+    """
+    from scipy.optimize import brentq
+
+    p = params if params is not None else PIDParams()
+    out = np.empty(3)
+    for i in range(3):
+        num = [p.Kd[i], p.Kp[i], p.Ki[i]]
+        den = [vessel.mass[i], vessel.damping[i] + p.Kd[i], p.Kp[i], p.Ki[i]]
+
+        def g(w, num=num, den=den):
+            return abs(np.polyval(num, 1j * w) / np.polyval(den, 1j * w)) - 2.0**-0.5
+
+        grid = np.logspace(-4, 3, 2000)
+        vals = np.array([g(w) for w in grid])
+        k = int(np.flatnonzero((vals[:-1] >= 0) & (vals[1:] < 0))[0])
+        out[i] = brentq(g, grid[k], grid[k + 1], xtol=1e-12) / (2.0 * np.pi)
     return out
 
 

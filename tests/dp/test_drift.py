@@ -37,14 +37,21 @@ def test_endpoint(drift):
     assert np.linalg.norm(s.eta_id_dot) == pytest.approx(p.max_speed, rel=1e-12)
 
 
-def test_acceleration_equals_eq7_psi(drift):
+def test_second_derivative_of_the_pose_is_eq7_psi(drift):
+    """Eq. (7) as printed, Psi = [-a alpha^2 sin(alpha t), -b alpha^2 cos(alpha t), 0], written
+    here from the paper, against the second central difference of the POSE eta_id (not the
+    generator's own acceleration output): the reading "Psi is the second derivative"."""
     p = drift.params
-    alpha = drift.alpha
-    for t in np.linspace(0.0, drift.run_duration, 37):
-        s = drift.update(t)
-        np.testing.assert_allclose(
-            s.eta_id_ddot, EllipticDrift.psi_eq7(t, p.a, p.b, alpha), atol=ROUND_OFF
-        )
+    alpha = p.max_speed / p.a
+    h = 0.5  # s; truncation h^2 / 12 * a alpha^4 ~ 8e-10 m/s^2, round-off 1e-14 / h^2 ~ 4e-14
+    for t in np.linspace(1.0, drift.run_duration - 1.0, 37):
+        fd = (drift.update(t + h).eta_id - 2 * drift.update(t).eta_id
+              + drift.update(t - h).eta_id) / h**2
+        psi = np.array([-p.a * alpha**2 * np.sin(alpha * t),
+                        -p.b * alpha**2 * np.cos(alpha * t), 0.0])
+        np.testing.assert_allclose(fd, psi, atol=1e-8)
+        # and the generator's acceleration output is that same Psi
+        np.testing.assert_allclose(drift.update(t).eta_id_ddot, psi, atol=1e-8)
 
 
 def test_derivatives_are_consistent(drift):

@@ -41,9 +41,49 @@ def test_large_step_respects_limits_without_overshoot():
     assert eta[:, 1].min() >= r[1] - 1e-9
     assert eta[:, 2].max() <= r[2] + 1e-9
     np.testing.assert_allclose(eta[-1], r, atol=1e-4)
-    # internal consistency: eta_d advances by exactly h v_d, v_d by h a_d
-    np.testing.assert_allclose(np.diff(eta, axis=0), 0.05 * v[1:], atol=1e-12)
-    np.testing.assert_allclose(np.diff(v, axis=0), 0.05 * a[1:], atol=1e-12)
+
+
+def _saturated_filter_ode(p, r, t):
+    """The continuous filter of the module docstring, with both saturations, by solve_ivp.
+
+    ``r_f' = omega (r - r_f)``, ``a = sat_amax(omega^2 (r_f - eta) - 2 zeta omega v)``,
+    ``v' = a`` except at the velocity limit pushing outwards (``v' = 0``), ``eta' = v``.
+    """
+    from scipy.integrate import solve_ivp
+
+    out = np.empty((3, len(t)))
+    for i in range(3):
+        w, z = p.natural_frequency[i], p.relative_damping[i]
+        vmax, amax = p.max_velocity[i], p.max_acceleration[i]
+
+        def f(_t, x, i=i, w=w, z=z, vmax=vmax, amax=amax):
+            rf, e, v = x
+            a = min(max(w * w * (rf - e) - 2 * z * w * v, -amax), amax)
+            if abs(v) >= vmax and a * v > 0:
+                a = 0.0
+            return [w * (r[i] - rf), v, a]
+
+        sol = solve_ivp(f, (0.0, t[-1]), [0.0, 0.0, 0.0], t_eval=t, max_step=0.01,
+                        rtol=1e-9, atol=1e-12)
+        out[i] = sol.y[1]
+    return out.T
+
+
+def test_large_step_converges_to_the_saturated_ode():
+    """The discrete recursion against the continuous saturated filter (an ODE solver): the
+    error is first order in the internal step (measured 0.19-0.36 % of the step at 50 ms)."""
+    p = ReferenceFilterParams()
+    r = np.array([5.0, -3.0, np.radians(60)])
+    t = 0.05 * np.arange(1, 4001)
+    ode = _saturated_filter_ode(p, r, t)
+    err = {}
+    for h in (0.05, 0.01):
+        ref = ReferenceFilter(p, max_step=h)
+        ref.reset(np.zeros(3))
+        eta = np.array([ref.update(r, 0.05).eta_d for _ in range(len(t))])
+        err[h] = np.abs(eta - ode).max(axis=0)
+    assert np.all(err[0.05] < 5e-3 * np.abs(r))  # 0.5 % of the step at 50 ms
+    assert np.all(err[0.05] / err[0.01] > 4.0)  # first order: 5x smaller step, ~5x error
 
 
 def test_heading_goes_the_short_way():

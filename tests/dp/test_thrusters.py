@@ -22,17 +22,36 @@ def test_lag_step_response_is_one_minus_exp(thruster_params):
         np.testing.assert_allclose(th.u.reshape(6, 2), expected, atol=ROUND_OFF * 10)
 
 
-def test_output_is_trapezoidal_mean_and_tau_matches_T(thruster_params):
+def test_output_is_the_mean_load_over_the_step(thruster_params):
+    """tau over one step vs the exact mean of the lagged load, by quadrature of the ODE's
+    solution, with the moment arms written out per thruster (not through T)."""
+    from scipy.integrate import quad
+
     th = ThrusterDynamics(thruster_params)
-    u = np.tile([10.0, 0.0], 6)
-    f0 = th.u
-    tau = th.update(u, 0.05)
-    f1 = th.u
-    np.testing.assert_allclose(tau, th.T @ (0.5 * (f0 + f1)), atol=ROUND_OFF)
-    # the trapezoid differs from the exact mean of the exponential by < 0.1 % of the step
-    T = 0.5
-    exact_mean = 10.0 * (1 - T / 0.05 * (1 - np.exp(-0.05 / T)))
-    assert 0.5 * f1[0] == pytest.approx(exact_mean, abs=1e-3 * 10.0)
+    rng = np.random.default_rng(3)
+    f0 = rng.uniform(-10, 10, 12)
+    u = rng.uniform(-15, 15, 12)
+    th.reset(f0)
+    h, Tc = 0.05, thruster_params.time_constant[0]
+    tau = th.update(u, h)
+
+    def f(t):  # solution of Tc f' = u - f from f0, per component
+        return u + (f0 - u) * np.exp(-t / Tc)
+
+    x, y = np.asarray(thruster_params.x), np.asarray(thruster_params.y)
+    exact = np.zeros(3)
+    for i in range(6):
+        fx = quad(lambda t, i=i: f(t)[2 * i], 0, h)[0] / h
+        fy = quad(lambda t, i=i: f(t)[2 * i + 1], 0, h)[0] / h
+        exact += [fx, fy, x[i] * fy - y[i] * fx]
+    # trapezoid error of a mean: h^2 / 12 max|f''| = h^2 / 12 |u - f0| / Tc^2 per component,
+    # summed over the thrusters (with their arms for N)
+    d = np.abs(u - f0).reshape(6, 2)
+    bound_f = h**2 / 12 / Tc**2 * d
+    bound = np.array([bound_f[:, 0].sum(), bound_f[:, 1].sum(),
+                      (np.abs(x) * bound_f[:, 1] + np.abs(y) * bound_f[:, 0]).sum()])
+    assert np.all(np.abs(tau - exact) <= bound)
+    assert np.all(np.abs(tau - exact) <= 2e-3 * np.abs(exact).max())  # 0.2 %
 
 
 def test_azimuth_rate_limit(thruster_params):
