@@ -17,6 +17,14 @@ lower level hidden in the nullspace of the higher ones, saturated thrusters remo
 by level). :class:`PseudoInverseAllocator` is the plain weighted pseudo-inverse baseline
 with saturation by uniform scaling or per-thruster clipping.
 
+Rate limits (``ThrusterParams.azimuth_rate_limit_deg`` and ``thrust_ramp_time``): when
+``allocate`` is given the control period ``dt``, each thruster's command is made reachable
+from the previous command within ``dt``: its azimuth turns towards the optimal one by at most
+``omega_max dt``, the command keeps only its component along that azimuth (``max(0, f cos
+delta)``: no sideways thrust), and its magnitude changes by at most ``fdot_max_i dt``. The
+result reports ``tau_achieved = T u`` and ``saturated`` for what is left; without ``dt`` (or
+without limits) nothing changes.
+
 :func:`make_allocator` maps the ``AllocationParams.method`` config key to a class; the
 classes themselves take no string switch.
 """
@@ -28,6 +36,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .frames import wrap_angle
 from .params import AllocationParams, ThrusterParams
 
 __all__ = [
@@ -90,32 +99,68 @@ class _AllocatorBase:
         self._Tw_pinv = np.linalg.pinv(self._Tw)  # (12, 3)
         self._Wpinv = self._S[:, None] * self._Tw_pinv  # precomputed weighted inverse
         self._alpha = np.zeros(self.f_max.shape[0])
+        self._f_prev = np.zeros(self.f_max.shape[0])
+        self._az_rate = float(thrusters.azimuth_rate_limit)
+        self._f_rate = np.asarray(thrusters.thrust_rate_limit, dtype=float)
         self._f_lim = self.f_max * (1.0 - 1e-9)
         self._f_tol = self.f_max * (1.0 + self.rtol)
         self._f2_list = (self.f_max**2).tolist()
 
     def reset(self) -> None:
-        """Forget the azimuth memory used for zero-thrust thrusters."""
+        """Forget the previous command (azimuth memory and magnitudes: back to zero)."""
         self._alpha = np.zeros(self.f_max.shape[0])
+        self._f_prev = np.zeros(self.f_max.shape[0])
+
+    @property
+    def has_rate_limits(self) -> bool:
+        """Whether an azimuth or thrust rate limit is set."""
+        return self._az_rate > 0.0 or bool(np.isfinite(self._f_rate).any())
+
+    def _limit_rates(self, u: np.ndarray, dt: float):
+        """The command made reachable from the previous one in ``dt`` s (module docstring).
+
+        Returns ``(u, f, alpha)`` with the limited azimuths (also for idle thrusters)."""
+        f = np.sqrt(u[0::2] ** 2 + u[1::2] ** 2)
+        a_opt = np.where(f > 1e-9, np.arctan2(u[1::2], u[0::2]), self._alpha)
+        if self._az_rate > 0.0:
+            step = np.clip(wrap_angle(a_opt - self._alpha), -self._az_rate * dt,
+                           self._az_rate * dt)
+            alpha = wrap_angle(self._alpha + step)
+            f = np.maximum(f * np.cos(wrap_angle(a_opt - alpha)), 0.0)
+        else:
+            alpha = a_opt
+        f = np.clip(f, self._f_prev - self._f_rate * dt, self._f_prev + self._f_rate * dt)
+        f = np.clip(f, 0.0, self.f_max)
+        out = np.empty_like(u)
+        out[0::2] = f * np.cos(alpha)
+        out[1::2] = f * np.sin(alpha)
+        return out, f, np.asarray(alpha, dtype=float)
 
     @property
     def pseudo_inverse(self) -> np.ndarray:
         """Weighted generalised inverse ``W^-1 T^T (T W^-1 T^T)^-1`` (12, 3)."""
         return self._Wpinv.copy()
 
-    def _finish(self, u: np.ndarray, tau: np.ndarray, f: np.ndarray | None = None):
-        """Round-off guard, azimuths, achieved tau; ``f`` = magnitudes if already known."""
+    def _finish(self, u: np.ndarray, tau: np.ndarray, f: np.ndarray | None = None,
+                dt: float | None = None):
+        """Rate limits (with ``dt``), round-off guard, azimuths, achieved tau; ``f`` =
+        magnitudes if already known."""
         if f is None:
             f = np.sqrt(u[0::2] ** 2 + u[1::2] ** 2)
         if (f > self.f_max).any():  # round-off guard: never above the maximum
             k = np.minimum(self.f_max / np.maximum(f, 1e-300), 1.0)
             u = u * np.repeat(k, 2)
             f = np.minimum(f, self.f_max)
+        if dt is not None and dt > 0.0 and self.has_rate_limits:
+            u, f, alpha_lim = self._limit_rates(u, dt)
+        else:
+            alpha_lim = self._alpha
         alpha = np.arctan2(u[1::2], u[0::2])
         off = f <= 1e-9
-        if off.any():  # keep the last azimuth of idle thrusters
-            alpha[off] = self._alpha[off]
+        if off.any():  # keep the last (or the rate-limited) azimuth of idle thrusters
+            alpha[off] = alpha_lim[off]
         self._alpha = alpha
+        self._f_prev = f.copy()
         tau_a = self.T @ u
         scale = max(1.0, float(np.abs(tau).max()))
         saturated = bool(np.abs(tau_a - tau).max() > 1e-7 * scale)
@@ -145,8 +190,9 @@ class PseudoInverseAllocator(_AllocatorBase):
     params : AllocationParams
     """
 
-    def allocate(self, tau_b) -> AllocationResult:
-        """Allocate the commanded ``tau_b`` (3,) (N, N, N m, in {b})."""
+    def allocate(self, tau_b, dt: float | None = None) -> AllocationResult:
+        """Allocate the commanded ``tau_b`` (3,) (N, N, N m, in {b}); ``dt`` (s, the control
+        period) applies the rate limits (module docstring)."""
         tau = np.asarray(tau_b, dtype=float).reshape(3)
         u = self._Wpinv @ tau
         f = self._magnitudes(u)
@@ -158,7 +204,7 @@ class PseudoInverseAllocator(_AllocatorBase):
             else:
                 k = np.minimum(ratio, 1.0)
                 u, f = u * np.repeat(k, 2), f * k
-        return self._finish(u, tau, f)
+        return self._finish(u, tau, f, dt)
 
 
 class NullspaceAllocator(_AllocatorBase):
@@ -242,13 +288,14 @@ class NullspaceAllocator(_AllocatorBase):
                 hit[i] = True
         return s_min, hit
 
-    def allocate(self, tau_b) -> AllocationResult:
-        """Allocate the commanded ``tau_b`` (3,) (N, N, N m, in {b})."""
+    def allocate(self, tau_b, dt: float | None = None) -> AllocationResult:
+        """Allocate the commanded ``tau_b`` (3,) (N, N, N m, in {b}); ``dt`` (s, the control
+        period) applies the rate limits (module docstring)."""
         tau = np.asarray(tau_b, dtype=float).reshape(3)
         u0 = self._Wpinv @ tau
         f0 = self._magnitudes(u0)
         if (f0 <= self._f_tol).all():
-            return self._finish(u0, tau, f0)
+            return self._finish(u0, tau, f0, dt)
         Tw, S = self._Tw, self._S
         n_thr = self.f_max.shape[0]
         v = np.zeros(2 * n_thr)
@@ -273,7 +320,7 @@ class NullspaceAllocator(_AllocatorBase):
                 if not np.any(free_thr):
                     break
             solved.append(j)
-        return self._finish(S * v, tau)
+        return self._finish(S * v, tau, dt=dt)
 
 
 def make_allocator(

@@ -11,6 +11,14 @@ call ``t_{k-1}`` to ``t_k`` with the load that was applied over that interval (t
 PID integral are advanced over the same interval ``t_k - t_{k-1}`` (zero at the first call
 after :meth:`reset`). The thruster model is then advanced over the coming period ``dt`` and
 its mean output over that period is returned.
+
+Thrust fed to the observers. A real DP observer does not know the thrust the propellers
+produced; it gets the commanded thrust (or an estimate from thruster feedback). By default
+(``observer_uses_produced_thrust=False``) the observers are therefore propagated with the
+COMMANDED load of the elapsed period, ``T u_cmd`` after allocation (``tau_alloc_b``, which the
+rate limits keep reachable); the thruster lag and any difference between command and thrust
+are then model error that the bias estimate absorbs. ``True`` feeds the produced load
+(``tau_b``, the plant's input): an idealised observer, kept for comparison.
 """
 
 from __future__ import annotations
@@ -87,6 +95,9 @@ class ControlApplication:
         Normalisation W of Q(t) (eq. 30).
     b_true_n : (3,) array_like or None
         True bias in {n} for Q (known in open water); None (in ice): Q uses eta and nu only.
+    observer_uses_produced_thrust : bool
+        Feed the observers the produced thrust load instead of the commanded one (default
+        False: commanded, as on a real vessel; see the module docstring).
     """
 
     def __init__(
@@ -104,6 +115,7 @@ class ControlApplication:
         wind_b: Callable[[float], np.ndarray] | None = None,
         cost_params: ObserverCostParams | None = None,
         b_true_n=None,
+        observer_uses_produced_thrust: bool = False,
     ) -> None:
         self.vessel = vessel
         self.sensors = sensors
@@ -121,6 +133,7 @@ class ControlApplication:
         self.cost = ObserverCost(cost_params)
         self.costs_extra = [ObserverCost(cost_params) for _ in self.extra_observers]
         self.b_true_n = None if b_true_n is None else np.array(b_true_n, float).reshape(3)
+        self.observer_uses_produced_thrust = bool(observer_uses_produced_thrust)
         self._inv_f_max = 1.0 / np.asarray(self.allocator.f_max, dtype=float)
         self._zero3 = np.zeros(3)
         self.reset(0.0, np.asarray(self.drift.params.eta0_t, float), np.zeros(3))
@@ -158,6 +171,7 @@ class ControlApplication:
         for c in self.costs_extra:
             c.reset()
         self._tau_applied = np.zeros(3)
+        self._tau_commanded = np.zeros(3)
         self._saturated = False
 
     def reset_from_tank(self, t0: float, eta_t0, eta_t_dot0, b0_n=None) -> None:
@@ -196,7 +210,9 @@ class ControlApplication:
         y = self.sensors.measure(t, eta_n, nu_b)
         y_fresh = y if self.sensors.new_sample else None
         wind = None if self.wind_b is None else np.asarray(self.wind_b(t), float).reshape(3)
-        tau_prev = self._tau_applied
+        # load over the elapsed period as the observers know it (module docstring)
+        tau_prev = self._tau_applied if self.observer_uses_produced_thrust \
+            else self._tau_commanded
         xs = []
         for obs in self.observers:
             yy = y_fresh if getattr(obs, "uses_fresh_samples_only", False) else y
@@ -206,9 +222,10 @@ class ControlApplication:
         tau_cmd = self.controller.update(
             xhat[:3], xhat[3:6], ref.eta_d, ref.nu_d, ref.nu_d_dot, h, wind, self._saturated
         )
-        alloc = self.allocator.allocate(tau_cmd)
+        alloc = self.allocator.allocate(tau_cmd, dt)
         tau_b = self.thrusters.update(alloc.u, dt)
         self._tau_applied = tau_b
+        self._tau_commanded = alloc.tau_achieved
         self._saturated = alloc.saturated
         Q = self.cost.update(xhat, eta_n, nu_b, h, self.b_true_n)
         k = len(self.extra_observers)

@@ -385,7 +385,13 @@ class ThrusterParams:
         chosen for the model-scale thrusters (about 2.7 s full scale by Froude scaling),
         much faster than the closed-loop DP dynamics (periods of tens of seconds).
     azimuth_rate_limit_deg : float
-        Maximum azimuth turning rate, deg/s (converted to rad/s where used); 0 = no limit.
+        Maximum azimuth turning rate, deg/s (converted to rad/s where used); 0 = no limit
+        (the default here: eq. 8 alone; the platform's scenarios set 66 deg/s, see
+        data/dypic/assumptions.toml).
+    thrust_ramp_time : float
+        Time to go from zero to full thrust at the thrust rate limit, s: the magnitude of
+        thruster i changes by at most ``max_thrust_i / thrust_ramp_time`` per second; 0 = no
+        limit (the default here; the scenarios set 1.8 s).
     """
 
     x: ArrayLike = (2.272, 2.644, 2.272, -3.102, -2.664, -2.664)
@@ -393,6 +399,7 @@ class ThrusterParams:
     max_thrust: ArrayLike = (22.0, 22.0, 22.0, 45.0, 45.0, 45.0)
     time_constant: ArrayLike = (0.5, 0.5, 0.5, 0.5, 0.5, 0.5)
     azimuth_rate_limit_deg: float = 0.0
+    thrust_ramp_time: float = 0.0
 
     def __post_init__(self) -> None:
         _vector(self, "x", 6)
@@ -400,11 +407,20 @@ class ThrusterParams:
         _vector(self, "max_thrust", 6, lo=0.0, lo_open=True)
         _vector(self, "time_constant", 6, lo=0.0, lo_open=True)
         _scalar(self, "azimuth_rate_limit_deg", lo=0.0)
+        _scalar(self, "thrust_ramp_time", lo=0.0)
 
     @property
     def azimuth_rate_limit(self) -> float:
         """Azimuth rate limit in rad/s (0 = none)."""
         return math.radians(self.azimuth_rate_limit_deg)
+
+    @property
+    def thrust_rate_limit(self) -> np.ndarray:
+        """Thrust magnitude rate limit per thruster, N/s (inf = none), shape (6,)."""
+        f = np.asarray(self.max_thrust, dtype=float)
+        if self.thrust_ramp_time <= 0.0:
+            return np.full(f.shape, np.inf)
+        return f / self.thrust_ramp_time
 
 
 _DROPOUT_CHANNELS = {

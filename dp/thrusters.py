@@ -11,7 +11,9 @@ azimuth ``alpha_i`` (rad). One update over ``dt`` with the commanded extended th
    ``atan2(u_i)`` by at most ``omega_max dt`` (shortest way), and the thruster produces only
    the component of ``f_lag`` along its actual azimuth, ``max(0, f_lag . e_alpha)`` (a
    propeller cannot push sideways; a reversal passes through zero thrust while the pod
-   turns).
+   turns);
+3. with a thrust rate limit ``fdot_max_i = max_thrust_i / thrust_ramp_time`` (N/s): the
+   produced magnitude changes by at most ``fdot_max_i dt`` per update (direction kept).
 
 Output ``tau_b``: the mean load over the step, approximated by the trapezoid
 ``T (f_old + f_new) / 2`` (second-order accurate; for T = 0.5 s and dt = 0.05 s it differs
@@ -44,6 +46,7 @@ class ThrusterDynamics:
         self.T = thrust_configuration_matrix(self.params.x, self.params.y)
         self._tc = np.asarray(self.params.time_constant, dtype=float)
         self._rate = self.params.azimuth_rate_limit
+        self._fdot = self.params.thrust_rate_limit
         self.reset()
 
     def reset(self, u0=None, azimuth0=None) -> None:
@@ -96,6 +99,12 @@ class ThrusterDynamics:
             mag = np.hypot(f_lag[:, 0], f_lag[:, 1])
             alpha = np.where(mag > 1e-12, np.arctan2(f_lag[:, 1], f_lag[:, 0]), self._alpha)
             f_new = f_lag
+        if np.isfinite(self._fdot).any():
+            m_old = np.hypot(f_old[:, 0], f_old[:, 1])
+            m_new = np.hypot(f_new[:, 0], f_new[:, 1])
+            m_lim = np.clip(m_new, m_old - self._fdot * dt, m_old + self._fdot * dt)
+            k = np.where(m_new > 1e-12, m_lim / np.maximum(m_new, 1e-300), 0.0)
+            f_new = f_new * k[:, None]
         self._f = f_new
         self._alpha = np.asarray(alpha, dtype=float)
         return self.T @ (0.5 * (f_old + f_new)).reshape(-1)

@@ -163,13 +163,17 @@ def test_update_interface(vessel, thruster_params):
     assert abs(wrap_angle(out.eta_d[2])) < 1e-12
 
 
-def test_measured_wind_is_fed_forward(vessel, thruster_params):
+@pytest.mark.parametrize("produced", [True, False], ids=["observer_produced", "commanded"])
+def test_measured_wind_is_fed_forward(vessel, thruster_params, produced):
     """A measured step wind is cancelled by tau_FF = -tau_wind (eq. 25).
 
     With feedforward only the 0.5 s thruster lag lets the wind act: an impulse of about
-    |wind| T = 25 N s, a 1 cm/s kick on 2535 kg, so the excursion stays below 2 cm. Without
-    feedforward the PID has to build up the force from the position error (several times
-    more excursion)."""
+    |wind| T = 25 N s, a 1 cm/s kick on 2535 kg, so the excursion stays below 2 cm when the
+    observer is fed the produced thrust (observed 1.5 cm). Fed the commanded thrust (the
+    default, as on a real vessel) the observer does not see that impulse: it goes into the
+    bias estimate, which then unwinds over the observer's slow bias modes, so the bound is
+    5 cm (observed 3.4 cm). Without feedforward the PID has to build up the force from the
+    position error (several times more excursion) in both cases."""
     wind = np.array([40.0, -30.0, 60.0])
 
     def wind_b(t):
@@ -178,12 +182,13 @@ def test_measured_wind_is_fed_forward(vessel, thruster_params):
     results = {}
     for ff in (True, False):
         app = make_app(vessel, thruster_params, np.zeros(3))
+        app.observer_uses_produced_thrust = produced
         app.controller = NonlinearPID(vessel, dataclasses.replace(PIDParams(), feedforward=ff))
         app.wind_b = wind_b
         plant = ControlPlantModel(vessel, wind_b=wind_b)
         log, _ = simulate_openwater(app, plant, 80.0, DT)
         results[ff] = np.hypot(log["eta_n"][:, 0], log["eta_n"][:, 1]).max()
-    assert results[True] < 0.02
+    assert results[True] < (0.02 if produced else 0.05)
     assert results[False] > 3.0 * results[True]
 
 
