@@ -399,7 +399,12 @@ class Thrusters:
         (0.5, 0.5, 0.5, 0.5, 0.5, 0.5), "s", "first-order lag (eq. 8)", lo=0.0, hi=100.0
     )
     azimuth_rate_limit_deg: float = spec(
-        0.0, "deg/s", "azimuth turning rate limit (0: none)", lo=0.0, hi=1e4
+        66.0, "deg/s", "azimuth turning rate limit (0: none; data/dypic/assumptions.toml)",
+        lo=0.0, hi=1e4
+    )
+    thrust_ramp_time: float = spec(
+        1.8, "s", "zero to full thrust at the thrust rate limit (0: none; assumptions.toml)",
+        lo=0.0, hi=1e3
     )
 
 
