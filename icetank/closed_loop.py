@@ -89,7 +89,11 @@ class ClosedLoop:
         nu_tank_b0 = vec_n_to_b(self.eta_t0[2], d0.eta_id_dot)  # {t} and {n} are parallel
         self.tank.reset_vessel(self.eta_t0, nu_tank_b0, mode="dp")
         self.app.reset(0.0, self.eta_t0, np.zeros(3))
-        self.tau_b = np.zeros(3)
+        # "initialize" of Algorithm 1: the first actuation comes from the measurement at t = 0,
+        # so the application runs at t = 0, P, 2P, ... and each output is applied over the
+        # period that follows it, exactly as in dp.simulate_openwater (no dead first period)
+        eta_t_dot0 = np.asarray(d0.eta_id_dot, dtype=float)  # at rest relative to {n}
+        self.tau_b = self.app.update(0.0, self.eta_t0, eta_t_dot0, self.period).tau_b
 
     def _check_track_in_tank(self) -> None:
         """The setpoint's path through the tank (drift of {n}) must keep the hull inside it."""
