@@ -88,6 +88,19 @@ def test_holds_position_against_constant_bias(vessel, thruster_params):
     assert np.all(np.diff(log["Q"]) >= 0)
 
 
+def replay_observer(obs, log, period):
+    """Run an observer on a log's measurements and commanded thrust, as the application does:
+    reset to the true start (zero bias), then update(y_k, tau_alloc_{k-1}, period)."""
+    x0 = np.concatenate([log["eta_n"][0], log["nu_b"][0], np.zeros(3)])
+    obs.reset(x0)
+    out = np.empty((len(log["t"]), 9))
+    tau_prev = np.zeros(3)
+    for k in range(len(log["t"])):
+        out[k] = obs.update(log["y"][k], tau_prev, 0.0 if k == 0 else period)
+        tau_prev = log["tau_alloc_b"][k]
+    return out
+
+
 def test_frames_and_extra_observers(vessel, thruster_params):
     """Elliptic drift: eta_n = eta_t - eta_id holds; extra observers do not act on the vessel."""
     drift = DriftParams()
@@ -104,11 +117,25 @@ def test_frames_and_extra_observers(vessel, thruster_params):
     assert log2["Q_extra"].shape == (len(log2["t"]), 2)
     eta_n = eta_n_from_t(log2["eta_t"], log2["eta_id_t"])
     np.testing.assert_allclose(eta_n, log2["eta_n"], atol=1e-12)
-    # the drift moved {n} by 0.2 m/s * 60 s ~ 12 m in {t}
+    # the drift of {n} is eq. (5) with eta_e = [a sin(alpha t), b (cos(alpha t) - 1), 0],
+    # alpha = v_i / a (closed form written here): 11.9 m along x_t in 60 s
+    t = log2["t"]
+    al = drift.max_speed / drift.a
+    closed = np.asarray(drift.eta0_t) + np.column_stack(
+        [drift.a * np.sin(al * t), drift.b * (np.cos(al * t) - 1.0), np.zeros_like(t)])
+    np.testing.assert_allclose(log2["eta_id_t"], closed, atol=1e-12)
     assert log2["eta_id_t"][-1, 0] - drift.eta0_t[0] > 11.0
     # extra observers track too
     err = log2["xhat_extra"][-1, :, :2] - log2["eta_n"][-1, :2]
     assert np.all(np.abs(err) < 0.02)
+    # and each is the observer it claims to be: replaying the logged measurements and the
+    # commanded thrust through a fresh suite-2 passive observer reproduces extra #0, while a
+    # suite-1 one does not
+    for suite, same in ((2, True), (1, False)):
+        obs = PassiveObserver(vessel, PassiveObserverParams(suite=suite))
+        xh = replay_observer(obs, log2, DT)
+        dev = np.abs(xh - log2["xhat_extra"][:, 0]).max()
+        assert (dev < 1e-9) if same else (dev > 1e-4), (suite, dev)
 
 
 def test_dropout_in_the_loop(vessel, thruster_params):

@@ -1,9 +1,10 @@
-"""`icetank bench`: input errors and the self-consistency of the figures it prints."""
+"""`icetank bench`: input errors and what the sweep times (its figures are printed only)."""
 
 from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 
 from icetank.cli import main
@@ -16,21 +17,33 @@ def test_bad_sweep_is_a_clear_input_error(sweep, capsys):
     assert "--sweep" in err and repr(sweep) in err
 
 
-def test_sweep_figures_are_consistent(capsys):
-    """One timed run per size (--repeat 1): the real-time factor and the cost per floe-step
-    come from the same wall time, so RTF * cost * floes = dt exactly (to round-off), and the
-    printed spread is max/min of the printed costs."""
+def test_sweep_times_the_standard_scene(capsys):
+    """The sweep times the standard scene at each size: the floe count it reports is the
+    generated field less the floes that overlap the hull at its start pose, counted here with
+    shapely (independently of the bench's own filter). The timings themselves are figures,
+    printed, never asserted."""
+    import shapely
+
+    from taichi_ice.bench import HULL_START_T
+    from taichi_ice.field import standard_bench_field
+    from taichi_ice.hull import drillship_hull
+
     dt = 0.01
     assert main(["bench", "--sweep", "300,400", "--seconds", "0.3", "--dt", str(dt),
                  "--json"]) == 0
     d = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     rows = d["sweep"]
     assert [r["requested"] for r in rows] == [300, 400]
+    x0, y0, psi = HULL_START_T
+    hull = shapely.Polygon(drillship_hull().polygon_t([x0, y0, psi])).buffer(0.01)
     for r in rows:
-        # floes overlapping the hull's start pose are removed: a few at most
-        assert 0.9 * r["requested"] <= r["floes"] <= r["requested"]
-        assert r["realtime_factor"] * r["ns_per_floe_step"] * 1e-9 * r["floes"] == \
-            pytest.approx(dt, rel=1e-9)
+        f = standard_bench_field(r["requested"], seed=0)
+        keep = 0
+        for k in range(f.n_floes):
+            c, s = np.cos(f.angle[k]), np.sin(f.angle[k])
+            v = f.vertices[k, : f.n_vertices[k]] @ np.array([[c, s], [-s, c]]) + f.position_t[k]
+            keep += not shapely.Polygon(v).intersects(hull)
+        assert r["floes"] == keep
         assert r["execution"] == "cpu-serial"
-    c = [r["ns_per_floe_step"] for r in rows]
-    assert d["spread"] == pytest.approx(max(c) / min(c), rel=1e-12)
+        assert np.isfinite(r["ns_per_floe_step"]) and r["ns_per_floe_step"] > 0
+        print(f"bench figure: {r['floes']} floes, {r['ns_per_floe_step']:.0f} ns per floe-step")

@@ -7,8 +7,11 @@ import json
 import numpy as np
 import pytest
 
+from icetank.build import make_observer
 from icetank.cli import main
 from icetank.results import read_results
+from icetank.scenario import parse_scenario
+from tests.dp.test_openwater import replay_observer
 
 from .conftest import DATA
 
@@ -33,6 +36,19 @@ def test_holds_station_against_bias(tmp_path, capsys, suite, observer):
     ds = read_results(out)
     b = ds["xhat"].values[-400:, 6:8].mean(0)
     np.testing.assert_allclose(b, [20.0, 10.0], atol=3.0)
+    # the chosen suite and observer took effect: replaying the file's measurements and
+    # commanded thrust through that observer reproduces the controlling estimate, and through
+    # the other kind (or the other suite) it does not
+    sc = parse_scenario(ds.attrs["scenario_toml"])
+    assert (sc.control.suite, sc.control.observer) == (suite, observer)
+    log = {k: ds[k].values for k in ("y", "tau_alloc_b", "eta_n", "nu_b")}
+    log["t"] = ds["time"].values
+    other = {"passive": "kalman", "kalman": "passive"}[observer]
+    for s_, kind, same in ((suite, observer, True), (suite, other, False),
+                           (3 - suite, observer, False)):
+        xh = replay_observer(make_observer(sc, s_, kind), log, sc.control.period)
+        dev = np.abs(xh - ds["xhat"].values).max()
+        assert (dev < 1e-9) if same else (dev > 1e-4), (s_, kind, dev)
 
 
 def test_setpoint_change(tmp_path, capsys):

@@ -9,6 +9,7 @@ import pytest
 
 from icetank.cli import main
 from icetank.results import read_results
+from icetank.scenario import load_scenario
 
 from .conftest import DATA, SMALL_TOW
 
@@ -40,9 +41,26 @@ def test_tow_json_and_results(tow, capsys):
     np.testing.assert_allclose(ds["eta_t"].values[:, 2], 0.0, atol=1e-12)
     # the ice resists the motion: the mean surge ice load on the vessel is negative (astern)
     assert d["mean_tau_ice_b"][0] < 0
-    # the max is at least the std and the |mean| (consistency of the statistics)
-    for j in range(3):
-        assert d["max_abs_tau_ice_b"][j] >= abs(d["mean_tau_ice_b"][j]) - 1e-12
+    # its size: the momentum flux of the ice the hull sweeps aside, rho_i h c B v^2 (the
+    # floes are brought to about the vessel's speed): 0.85 N here. Friction, breaking and
+    # accumulation add to it, pushing aside at an angle takes from it: a factor 3 either way
+    # (measured 0.82 N).
+    sc = load_scenario(DATA / "exp4100.toml", SMALL_TOW)
+    flux = sc.ice.density * sc.ice.thickness * sc.ice.concentration * sc.vessel.beam * 0.2**2
+    assert flux / 3 < -d["mean_tau_ice_b"][0] < 3 * flux
+    # the statistics printed are those of the logged period means
+    x = ds["tau_ice_b"].values
+    np.testing.assert_allclose(d["mean_tau_ice_b"], x.mean(0), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(d["std_tau_ice_b"], x.std(0), rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(d["max_abs_tau_ice_b"], np.abs(x).max(0), rtol=1e-12)
+    # ice loads are intermittent contact loads: the spread exceeds the mean in every DOF
+    # (measured std/|mean| = 4, 8, 6) and the peaks stand several std above it (7-8 std)
+    std, mean, peak = (np.asarray(d[k]) for k in ("std_tau_ice_b", "mean_tau_ice_b",
+                                                    "max_abs_tau_ice_b"))
+    assert np.all(std > np.abs(mean))
+    assert np.all(peak > 3 * std)
+    # head-on (psi_r = 180 deg) the sway load has no preferred side: |mean| < std / 2
+    assert abs(mean[1]) < 0.5 * std[1]
     # snapshots every 2 s, floe counts recorded
     assert ds.sizes["snapshot"] >= 4
     assert int(ds["floe_count"].values[-1]) == d["floes_end"]

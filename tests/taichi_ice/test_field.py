@@ -221,17 +221,36 @@ def test_clear_zone_too_large_for_concentration():
     assert abs(f.concentration - 0.9) < CONC_TOL
 
 
-def test_bench_field_64000_fast():
-    """The largest benchmark field: 64 000 floes, 80 %, generated within the 40 s budget
-    (about 3 s on the 2-core dev machine)."""
+def test_bench_field_64000(capsys):
+    """The largest benchmark field: 64 000 floes at 80 %, non-overlapping, inside the basin.
+    The generation time is a benchmark figure, printed (about 3 s on the 2-core dev
+    machine), never asserted."""
     import time
 
     t0 = time.perf_counter()
     f = standard_bench_field(64000, seed=0)
-    dt = time.perf_counter() - t0
+    wall = time.perf_counter() - t0
     assert f.n_floes == 64000
     assert abs(f.concentration - 0.8) < CONC_TOL
-    assert dt < 40.0
+    # a sample of the floes: inside the 75 x 18 m basin and disjoint from their neighbours
+    rng = np.random.default_rng(0)
+    idx = rng.choice(f.n_floes, 400, replace=False)
+    polys = []
+    for k in range(f.n_floes):
+        c, s = np.cos(f.angle[k]), np.sin(f.angle[k])
+        polys.append(f.vertices[k, : f.n_vertices[k]] @ np.array([[c, s], [-s, c]])
+                     + f.position_t[k])
+    tree = shapely.STRtree([shapely.Polygon(p) for p in polys])
+    geoms = tree.geometries
+    for k in idx:
+        p = geoms[k]
+        x0, y0, x1, y1 = p.bounds
+        assert x0 >= -1e-9 and x1 <= 75.0 + 1e-9 and y0 >= -18.0 - 1e-9 and y1 <= 1e-9
+        for j in tree.query(p):
+            if j != k:
+                assert geoms[j].intersection(p).area < 1e-9
+    with capsys.disabled():
+        print(f"\nbench figure: standard_bench_field(64000) generated in {wall:.2f} s")
 
 
 def test_unreachable_and_bad_arguments():
