@@ -23,7 +23,10 @@ def towing_heading(oblique_angle_deg: float) -> float:
 
     The carriage tows along +x_t. With ``psi = pi - psi_r`` the ice, which moves at ``-v`` relative
     to the vessel, meets it straight on the bow for ``psi_r = 180`` deg, and ``180 - psi_r``
-    degrees off the bow otherwise (Table 3: 170 deg -> 10 deg).
+    degrees off the bow otherwise (Table 3: 170 deg -> 10 deg). Frames are z up (y to port):
+    for ``psi_r < 180`` the bow is turned to port of the towing direction, the ice comes from
+    the starboard bow and pushes the vessel to port (Y > 0, N > 0;
+    ``tests/icetank/test_towing_heading.py``).
     """
     return float(np.deg2rad(180.0 - oblique_angle_deg))
 
