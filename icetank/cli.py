@@ -180,7 +180,7 @@ def cmd_tow(args) -> int:
 
     sc = _load(args, _option_overrides(args, {
         "speed": "run.speed", "heading_deg": "run.heading_deg", "duration": "run.duration",
-        "seed": "ice.seed"}))
+        "seed": "ice.seed", "snapshot_interval": "run.snapshot_interval"}))
     summary, status = run_towing(sc, out=args.out, progress=not args.no_progress)
     _print_summary(summary, args.json)
     return _status_code(status)
@@ -207,10 +207,23 @@ def cmd_dp(args) -> int:
     extra = _control_extra(args)
     if args.ice_seed is not None:
         extra.append(f"ice.seed={args.ice_seed}")
+    if args.snapshot_interval is not None:
+        extra.append(f"run.snapshot_interval={args.snapshot_interval!r}")
     sc = _load(args, extra)
     summary, status = run_dp(sc, out=args.out, plot=args.plot, progress=not args.no_progress)
     _print_summary(summary, args.json)
     return _status_code(status)
+
+
+def cmd_animate(args) -> int:
+    from icetank.animate import animate_results
+
+    summary = animate_results(args.results, args.out, fps=args.fps, every=args.every,
+                              progress=not args.json)
+    _log(f"wrote {summary['out']} ({summary['frames']} frames, {summary['writer']})")
+    summary.pop("snapshot_times")
+    _print_summary(summary, args.json)
+    return EXIT_OK
 
 
 def cmd_figures(args) -> int:
@@ -278,6 +291,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, help="ice-field seed (ice.seed)")
     p.add_argument("--out", metavar="FILE.nc", help="results file (default results/NAME_tow.nc)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--snapshot-interval", type=float, metavar="S",
+                   help="ice-field snapshots every S seconds (run.snapshot_interval; e.g. 0.5 "
+                        "for an animation)")
     p.set_defaults(func=cmd_tow)
 
     for name, helptext, func in (
@@ -293,9 +309,22 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--out", metavar="FILE.nc", help="results file")
         p.add_argument("--no-progress", action="store_true", help="no progress bar")
         if name == "dp":
+            p.add_argument("--snapshot-interval", type=float, metavar="S",
+                           help="ice-field snapshots every S seconds (run.snapshot_interval; "
+                                "e.g. 0.5 for an animation)")
             p.add_argument("--ice-seed", type=int, help="ice-field seed (ice.seed)")
             p.add_argument("--plot", metavar="FILE.png", help="also draw the run's main figure")
         p.set_defaults(func=func)
+
+    p = sub.add_parser("animate", help="draw a results file's ice snapshots as MP4 or GIF")
+    p.add_argument("results", help="results file (.nc) of icetank tow / dp")
+    p.add_argument("--out", required=True, metavar="FILE.mp4|FILE.gif",
+                   help="animation file; MP4 needs ffmpeg, GIF only Pillow")
+    p.add_argument("--fps", type=float, default=10.0, help="frames per second (default 10)")
+    p.add_argument("--every", type=int, default=1, metavar="K",
+                   help="draw every K-th snapshot (default 1)")
+    p.add_argument("--json", action="store_true", help="print one JSON summary as the last line")
+    p.set_defaults(func=cmd_animate)
 
     p = sub.add_parser("figures", help="execute the notebooks headless (the figure pipeline)")
     p.add_argument("--quick", action="store_true", help="short configurations (as CI runs them)")
