@@ -215,6 +215,46 @@ def cmd_dp(args) -> int:
     return _status_code(status)
 
 
+def cmd_calibrate(args) -> int:
+    from icetank.calibrate import (
+        calibrate,
+        close_clients,
+        parse_fit_keys,
+        read_towing_csv,
+        write_calibration,
+    )
+
+    sc = _load(args)
+    if args.seeds < 1 or args.seeds > 1000:
+        raise ScenarioError([f"calibrate: --seeds must be in [1, 1000] (got {args.seeds})"])
+    if args.workers is not None and args.workers < 1:
+        raise ScenarioError([f"calibrate: --workers must be >= 1 (got {args.workers})"])
+    if args.max_evals < 1:
+        raise ScenarioError([f"calibrate: --max-evals must be >= 1 (got {args.max_evals})"])
+    rows = read_towing_csv(args.data)
+    keys = parse_fit_keys(sc, args.fit)
+    seeds = [int(sc.ice.seed) + k for k in range(args.seeds)]
+    try:
+        result = calibrate(sc, rows, keys, seeds, scheduler=args.scheduler,
+                           n_workers=args.workers, max_nfev=args.max_evals)
+    finally:
+        close_clients()
+    out = args.out or Path("results") / f"{sc.meta.name}_calibrated.toml"
+    summary = write_calibration(sc, result, out)
+    for k, d in summary["fitted"].items():
+        _log(f"{k} = {d['value']:.6g} +- {d['stderr']:.2g} (start {d['start']:g})")
+    _log(f"wrote {summary['scenario']}, {summary['results']}, {summary['figure']}")
+    if args.json:
+        _print_summary(summary, True)
+    else:
+        flat = {f"{k}": d["value"] for k, d in summary["fitted"].items()}
+        flat.update({f"{k}_stderr": d["stderr"] for k, d in summary["fitted"].items()})
+        flat.update(cost_start=summary["cost_start"], cost=summary["cost"],
+                    runs=summary["runs"], scenario=summary["scenario"])
+        _print_summary(flat, False)
+    return EXIT_OK
+
+
 def cmd_animate(args) -> int:
     from icetank.animate import animate_results
 
@@ -315,6 +355,28 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument("--ice-seed", type=int, help="ice-field seed (ice.seed)")
             p.add_argument("--plot", metavar="FILE.png", help="also draw the run's main figure")
         p.set_defaults(func=func)
+
+    p = sub.add_parser("calibrate", help="fit scenario keys to towing-test data (a CSV)")
+    _scenario_args(p)
+    p.add_argument("--data", required=True, metavar="TOWING.csv",
+                   help="towing data, one row per test (format: README, icetank.calibrate)")
+    p.add_argument("--fit", action="append", default=None, metavar="KEY[=LO:HI]",
+                   help="a scenario key to fit, with optional bounds (repeatable; default the "
+                        "Table 1 drag coefficients water.linear_form_drag, "
+                        "water.angular_form_drag, water.skin_friction)")
+    p.add_argument("--seeds", type=int, default=2, metavar="S",
+                   help="ice seeds per row: ice.seed, ice.seed + 1, ... (default 2); the same "
+                        "at every trial point")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="dask.distributed scheduler to run on (default: a local cluster)")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="local cluster worker processes (default: the CPU count, at most 8)")
+    p.add_argument("--max-evals", type=int, default=30,
+                   help="most trial points of the optimiser (default 30)")
+    p.add_argument("--out", metavar="FILE.toml",
+                   help="calibrated scenario (default results/NAME_calibrated.toml); FILE.json "
+                        "and FILE.png are written beside it")
+    p.set_defaults(func=cmd_calibrate)
 
     p = sub.add_parser("animate", help="draw a results file's ice snapshots as MP4 or GIF")
     p.add_argument("results", help="results file (.nc) of icetank tow / dp")

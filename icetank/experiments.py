@@ -21,8 +21,9 @@ CASE_RUNS = {
 }
 """The three runs of Figure 10: name -> (scenario file, overrides)."""
 
-QUICK_DP = ["run.duration=8.0", "run.snapshot_interval=4.0"]
-"""Quick configuration of the case study (CI): the first 8 s of each run."""
+QUICK_DP = ["run.duration=8.0", "run.snapshot_interval=1.0"]
+"""Quick configuration of the case study (CI): the first 8 s of each run, snapshots every second
+(for the animation)."""
 
 TOW_SPEEDS = (0.023, 0.047)
 EXPERIMENTS = ("4100", "4200", "5100", "5200")
