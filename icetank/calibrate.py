@@ -54,7 +54,9 @@ __all__ = [
     "parse_fit_keys",
     "tow_task",
     "run_batch",
+    "close_clients",
     "model_means",
+    "synthesize_rows",
     "calibrate",
     "CalibrationResult",
     "write_calibration",
@@ -354,6 +356,18 @@ def model_means(sc: Scenario, rows: list[TowingRow], seeds: list[int],
               + tuple(extra)) for r in rows for s in seeds]
     out = run_batch(tasks, scheduler, n_workers)
     return np.asarray(out, dtype=float).reshape(len(rows), len(seeds), 3)
+
+
+def synthesize_rows(sc: Scenario, rows: list[TowingRow], seeds: list[int],
+                    values: dict[str, float] | None = None, scheduler: str | None = None,
+                    n_workers: int | None = None) -> list[TowingRow]:
+    """Towing data made by the model itself (seed-mean loads at ``values``), for
+    identifiability tests and the shipped example CSV; the rows' own loads are replaced."""
+    import dataclasses
+
+    m = model_means(sc, rows, seeds, values, scheduler, n_workers).mean(1)
+    return [dataclasses.replace(r, mean=tuple(float(v) for v in m[j]))
+            for j, r in enumerate(rows)]
 
 
 # --------------------------------------------------------------------------------------------

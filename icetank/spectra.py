@@ -169,9 +169,9 @@ def plot_external_loads(ds, bandwidth_hz, path: str | Path | None = None, smooth
         axs[i, 0].set_ylabel(f"{names[i]} [{units[i]}]")
         axs[i, 1].set_ylabel(f"PSD [{units[i]}^2/Hz]")
         axs[i, 1].set_xscale("log")
-        for a in axs[i]:
+        for a, loc in zip(axs[i], ("upper right", "lower left")):
             a.grid(alpha=0.3)
-            a.legend(fontsize=7, loc="upper right")
+            a.legend(fontsize=7, loc=loc)
     axs[2, 0].set_xlabel("t [s]")
     axs[2, 1].set_xlabel(f"frequency [Hz] (moving average over {smooth} bins)")
     axs[0, 0].set_title("external loads on the vessel in {b}")
