@@ -531,7 +531,7 @@ def calibrate(sc: Scenario, rows: list[TowingRow], keys: list[FitKey], seeds: li
 def plot_model_vs_data(rows: list[TowingRow], model: dict[str, np.ndarray],
                        path: str | Path | None = None, empirical: np.ndarray | None = None,
                        empirical_label: str = "empirical", title: str = "",
-                       data_label: str = "data"):
+                       data_label: str = "data", linthresh: float | None = None):
     """One panel per load component: data (with std bars when given), model curves, empirical.
 
     Parameters
@@ -543,6 +543,9 @@ def plot_model_vs_data(rows: list[TowingRow], model: dict[str, np.ndarray],
         seeds, the bars are the seed-to-seed spread.
     empirical : (rows, 3) array or None
         An empirical estimate per row (NaN where it has none).
+    linthresh : float or None
+        With a value, a symmetric-log y axis, linear within +-linthresh (N, N m): for series of
+        very different magnitude.
     """
     import matplotlib
 
@@ -551,7 +554,7 @@ def plot_model_vs_data(rows: list[TowingRow], model: dict[str, np.ndarray],
         matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    labels = [f"{r.experiment}\n{r.speed:g} m/s\n{r.heading_deg:g} deg" for r in rows]
+    labels = [f"{r.experiment}\n{r.speed:g}\n{r.heading_deg:g}" for r in rows]
     x = np.arange(len(rows))
     fig, axs = plt.subplots(1, 3, figsize=(15, 4.6), constrained_layout=True)
     data = np.array([r.mean for r in rows]) if rows else None
@@ -576,11 +579,16 @@ def plot_model_vs_data(rows: list[TowingRow], model: dict[str, np.ndarray],
             ax.plot(x + (k - (n_series - 1) / 2) * w, np.asarray(empirical)[:, i], "^",
                     color="C3", ms=6, label=empirical_label)
         ax.axhline(0.0, color="0.6", lw=0.6)
+        if linthresh:
+            ax.set_yscale("symlog", linthresh=linthresh)
+        ax.margins(y=0.08)
         ax.set_xticks(x)
         ax.set_xticklabels(labels, fontsize=7)
+        ax.set_xlabel("experiment / speed [m/s] / oblique angle [deg]", fontsize=8)
         ax.set_ylabel(f"mean ice load {COMPONENTS[i]} on the vessel in {{b}} [{UNITS[i]}]")
         ax.grid(alpha=0.3)
-    axs[0].legend(fontsize=7)
+    handles, names = axs[0].get_legend_handles_labels()
+    fig.legend(handles, names, loc="outside lower center", ncol=len(names), fontsize=8)
     if title:
         fig.suptitle(title)
     if path is not None:
