@@ -67,6 +67,19 @@ def _scenario_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON summary as the last line")
 
 
+def _sweep_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", required=True, metavar="DIR", help="sweep folder (runs/, summary.nc)")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="LocalCluster worker processes (default: one per core; 0: run the "
+                        "cases one after another in this process, without Dask)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="address of an existing Dask scheduler, e.g. tcp://10.0.0.5:8786")
+    p.add_argument("--set", dest="overrides", action="append", default=[],
+                   metavar="SECTION.KEY=VALUE", help="extra fixed override (repeatable)")
+    p.add_argument("--json", action="store_true", help="print one JSON summary as the last line")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
 def _load(args, extra: list[str] | None = None) -> Scenario:
     return load_scenario(args.scenario, list(args.overrides) + list(extra or []))
 
@@ -213,6 +226,24 @@ def cmd_dp(args) -> int:
     return _status_code(status)
 
 
+def cmd_sweep(args) -> int:
+    from icetank.sweep import load_sweep, run_sweep
+
+    spec = load_sweep(args.spec, args.overrides)
+    result, status = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler,
+                               progress=not args.no_progress)
+    _print_summary(result, args.json)
+    return _status_code(status)
+
+
+def cmd_capability(args) -> int:
+    from icetank.capability import run_capability_cli
+
+    result, status = run_capability_cli(args)
+    _print_summary(result, args.json)
+    return _status_code(status)
+
+
 def cmd_figures(args) -> int:
     from icetank.figures import run_notebooks
 
@@ -296,6 +327,39 @@ def build_parser() -> argparse.ArgumentParser:
             p.add_argument("--ice-seed", type=int, help="ice-field seed (ice.seed)")
             p.add_argument("--plot", metavar="FILE.png", help="also draw the run's main figure")
         p.set_defaults(func=func)
+
+    p = sub.add_parser("sweep", help="run a sweep file's cases on Dask; write DIR/summary.nc")
+    p.add_argument("spec", help="sweep TOML file (scenario, command, seeds, set, grid)")
+    _sweep_args(p)
+    p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("capability", help="DP capability plot in drifting ice (bisection)")
+    _scenario_args(p)
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument("--directions", type=int, metavar="K",
+                   help="number of drift directions relative to the bow (default 8; quick 4)")
+    p.add_argument("--seeds", type=int, metavar="S", help="ice seeds per point (default 3)")
+    p.add_argument("--failure", metavar="GROUP",
+                   help="thruster failure group (thrusters.failure_groups) for the failed "
+                        "curve (default thrusters.worst_case_failure; 'none': intact only)")
+    p.add_argument("--max-pos-err", type=float, metavar="M",
+                   help="position error limit after settling, m model scale (default 0.1)")
+    p.add_argument("--max-heading-err-deg", type=float, metavar="DEG",
+                   help="heading error limit after settling (default 3)")
+    p.add_argument("--max-saturated-fraction", type=float, metavar="F",
+                   help="largest fraction of time with saturated thrust (default 0.05)")
+    p.add_argument("--settle", type=float, metavar="S", help="settling time [s] (default 30)")
+    p.add_argument("--duration", type=float, metavar="S", help="run length [s] (default 120)")
+    p.add_argument("--speed-max", type=float, metavar="M_S",
+                   help="upper end of the bisection, m/s model scale (default 0.4)")
+    p.add_argument("--iterations", type=int, metavar="N", help="bisection steps (default 5)")
+    p.add_argument("--quick", action="store_true",
+                   help="a short configuration (a few minutes on 2 cores)")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="LocalCluster worker processes (default: one per core; 0: no Dask)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="use an existing Dask scheduler")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_capability)
 
     p = sub.add_parser("figures", help="execute the notebooks headless (the figure pipeline)")
     p.add_argument("--quick", action="store_true", help="short configurations (as CI runs them)")
