@@ -90,6 +90,7 @@ class _AllocatorBase:
         self._Tw_pinv = np.linalg.pinv(self._Tw)  # (12, 3)
         self._Wpinv = self._S[:, None] * self._Tw_pinv  # precomputed weighted inverse
         self._alpha = np.zeros(self.f_max.shape[0])
+        self._avail = np.ones(self.f_max.shape[0], bool)  # thruster failures: set_available
         self._f_lim = self.f_max * (1.0 - 1e-9)
         self._f_tol = self.f_max * (1.0 + self.rtol)
         self._f2_list = (self.f_max**2).tolist()
@@ -97,6 +98,28 @@ class _AllocatorBase:
     def reset(self) -> None:
         """Forget the azimuth memory used for zero-thrust thrusters."""
         self._alpha = np.zeros(self.f_max.shape[0])
+
+    def set_available(self, available) -> None:
+        """Allocate over the available thrusters only (thruster failures).
+
+        ``available`` (6,) bool: False takes thruster i out (its thrust is then always 0). The
+        weighted generalised inverse is rebuilt on the remaining columns of ``T``, so the
+        remaining thrusters meet a feasible load exactly (weighted minimum norm among them);
+        the nullspace allocator starts with the failed thrusters frozen at zero, so an
+        infeasible load saturates in the stated priority order and ``saturated`` reports it.
+        """
+        avail = np.asarray(available, dtype=bool).reshape(self.f_max.shape)
+        self._avail = avail.copy()
+        s = 1.0 / np.sqrt(self.weights) * np.repeat(avail, 2)
+        self._S = s
+        self._Tw = self.T * s
+        self._Tw_pinv = np.linalg.pinv(self._Tw)
+        self._Wpinv = s[:, None] * self._Tw_pinv
+
+    @property
+    def available(self) -> np.ndarray:
+        """(6,) bool: thrusters not failed (a copy)."""
+        return self._avail.copy()
 
     @property
     def pseudo_inverse(self) -> np.ndarray:
@@ -252,7 +275,7 @@ class NullspaceAllocator(_AllocatorBase):
         Tw, S = self._Tw, self._S
         n_thr = self.f_max.shape[0]
         v = np.zeros(2 * n_thr)
-        free_thr = np.ones(n_thr, bool)
+        free_thr = self._avail.copy()  # failed thrusters stay frozen at zero
         solved: list[int] = []
         for j in self._levels:
             a = Tw[j]

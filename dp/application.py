@@ -23,6 +23,7 @@ import numpy as np
 from .allocation import NullspaceAllocator
 from .controller import NonlinearPID
 from .drift import EllipticDrift, LinearDrift, NoDrift
+from .failures import FailureSchedule, ThrusterFailure
 from .frames import eta_n_from_t, nu_b_from_t, vec_b_to_n
 from .observers import KalmanObserver, ObserverCost, PassiveObserver
 from .params import ObserverCostParams, VesselModel
@@ -87,6 +88,8 @@ class ControlApplication:
         Normalisation W of Q(t) (eq. 30).
     b_true_n : (3,) array_like or None
         True bias in {n} for Q (known in open water); None (in ice): Q uses eta and nu only.
+    failure : ThrusterFailure or None
+        Thrusters that stop at ``failure.fail_at`` (s); the allocation then uses the others.
     """
 
     def __init__(
@@ -104,6 +107,7 @@ class ControlApplication:
         wind_b: Callable[[float], np.ndarray] | None = None,
         cost_params: ObserverCostParams | None = None,
         b_true_n=None,
+        failure: ThrusterFailure | None = None,
     ) -> None:
         self.vessel = vessel
         self.sensors = sensors
@@ -123,6 +127,7 @@ class ControlApplication:
         self.b_true_n = None if b_true_n is None else np.array(b_true_n, float).reshape(3)
         self._inv_f_max = 1.0 / np.asarray(self.allocator.f_max, dtype=float)
         self._zero3 = np.zeros(3)
+        self.failure = None if failure is None else FailureSchedule(failure)
         self.reset(0.0, np.asarray(self.drift.params.eta0_t, float), np.zeros(3))
 
     @property
@@ -159,6 +164,8 @@ class ControlApplication:
             c.reset()
         self._tau_applied = np.zeros(3)
         self._saturated = False
+        if self.failure is not None:
+            self.failure.reset(self.allocator)
 
     def reset_from_tank(self, t0: float, eta_t0, eta_t_dot0, b0_n=None) -> None:
         """:meth:`reset` from the tank-frame motion: ``nu_b0 = R^T (eta_t_dot0 - eta_id_dot)``.
@@ -203,6 +210,8 @@ class ControlApplication:
             xs.append(obs.update(yy, tau_prev, h, wind))
         xhat = xs[0]
         ref = self.reference.update(self.setpoint_n, h)
+        if self.failure is not None:
+            self.failure.update(t, self.allocator, self.thrusters)
         tau_cmd = self.controller.update(
             xhat[:3], xhat[3:6], ref.eta_d, ref.nu_d, ref.nu_d_dot, h, wind, self._saturated
         )

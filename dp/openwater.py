@@ -27,6 +27,7 @@ SUMMARY_KEYS = (
     "max_heading_err_deg",
     "mean_thrust_utilization",
     "Q_final",
+    "saturated_fraction",
 )
 
 
@@ -192,7 +193,9 @@ def summarize(log: dict[str, np.ndarray], t_start: float = 0.0) -> dict[str, flo
         ``rms_pos_err_n``, ``max_pos_err_n``: horizontal distance from the setpoint in {n}
         (m); ``rms_heading_err_deg``, ``max_heading_err_deg`` (deg, wrapped error);
         ``mean_thrust_utilization`` (mean over time of mean_i |f_i|/f_max_i, 0..1);
-        ``Q_final`` (eq. 30 at the end).
+        ``Q_final`` (eq. 30 at the end); ``saturated_fraction`` (fraction of the samples
+        where the allocation could not produce the commanded load; NaN without a
+        ``saturated`` entry).
     """
     t = np.asarray(log["t"], dtype=float)
     sel = t >= t_start
@@ -209,4 +212,7 @@ def summarize(log: dict[str, np.ndarray], t_start: float = 0.0) -> dict[str, flo
         "max_heading_err_deg": float(np.max(dpsi)),
         "mean_thrust_utilization": float(np.mean(util)),
         "Q_final": float(Q[-1]),
+        # fraction of the samples (after t_start) where the allocation saturated
+        "saturated_fraction": float(np.mean(np.asarray(log["saturated"], float)[sel]))
+        if "saturated" in log else float("nan"),
     }

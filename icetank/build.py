@@ -211,4 +211,17 @@ def build_control_app(sc: Scenario, drift: bool = True):
         setpoint_n=np.array([*sc.control.setpoint,
                              math.radians(sc.control.heading_setpoint_deg)]),
         wind_b=None if not np.any(wind) else (lambda t, w=wind: w),
+        failure=make_failure(sc),
     )
+
+
+def make_failure(sc: Scenario):
+    """The scenario's thruster failure (``thrusters.failed`` / ``failed_group``), or None."""
+    from dp.failures import ThrusterFailure
+    from icetank.scenario import failed_thrusters
+
+    idx = failed_thrusters(sc)
+    if not idx:
+        return None
+    return ThrusterFailure(failed=idx, fail_at=sc.thrusters.fail_at,
+                           name=sc.thrusters.failed_group)

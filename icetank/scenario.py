@@ -382,8 +382,18 @@ class Allocation:
 
 
 @dataclass(frozen=True)
+class FailureGroup:
+    """A named set of thrusters that fail together (one switchboard, one engine room)."""
+
+    name: str = spec("", doc="group name, e.g. 'bus_a'")
+    thrusters: tuple[int, ...] = spec((), "-", "thruster indices (0-based: 0 is T1)", lo=0,
+                                      hi=63)
+    description: str = spec("", doc="what fails (free text)")
+
+
+@dataclass(frozen=True)
 class Thrusters:
-    """The six azimuth thrusters of Table 5 (positions in {b}, m)."""
+    """The six azimuth thrusters of Table 5 (positions in {b}, m) and their failures."""
 
     x: tuple[float, ...] = spec(
         (2.272, 2.644, 2.272, -3.102, -2.664, -2.664), "m", "x in {b}", lo=-500.0, hi=500.0
@@ -401,6 +411,14 @@ class Thrusters:
     azimuth_rate_limit_deg: float = spec(
         0.0, "deg/s", "azimuth turning rate limit (0: none)", lo=0.0, hi=1e4
     )
+    failed: tuple[int, ...] = spec(
+        (), "-", "indices of thrusters that fail at fail_at (0-based: 0 is T1)", lo=0, hi=63
+    )
+    fail_at: float = spec(0.0, "s", "time of the thruster failure", lo=0.0, hi=1e6)
+    failed_group: str = spec("", doc="a failure group (by name) that fails at fail_at too")
+    failure_groups: tuple[FailureGroup, ...] = field(default_factory=tuple)
+    worst_case_failure: str = spec(
+        "", doc="the failure group `icetank capability` uses for its failed curve")
 
 
 @dataclass(frozen=True)
@@ -649,6 +667,7 @@ def _cross_checks(sc: Scenario, probs: _Problems) -> None:
             "x, y, max_thrust and time_constant must have the same length; got "
             + ", ".join(f"{k}={v}" for k, v in lens.items()),
         )
+    _check_failures(sc, probs)
     if len(set(sc.allocation.priority)) != 3:
         probs.add(
             "allocation.priority",
@@ -661,6 +680,42 @@ def _cross_checks(sc: Scenario, probs: _Problems) -> None:
         hp = resolve_path(sc.vessel.hull, sc.path)
         if not hp.exists():
             probs.add("vessel.hull", f"hull file {str(hp)!r} does not exist (or use 'ads')")
+
+
+def _check_failures(sc: Scenario, probs: _Problems) -> None:
+    """Thruster indices within the arrangement; group names unique and known."""
+    th = sc.thrusters
+    n = len(th.x)
+    for key, idx in [("thrusters.failed", th.failed)] + [
+            (f"thrusters.failure_groups[{i}].thrusters", g.thrusters)
+            for i, g in enumerate(th.failure_groups)]:
+        bad = [i for i in idx if i >= n]
+        if bad or len(set(idx)) != len(idx):
+            probs.add(key, f"value {list(idx)} must list distinct thruster indices in "
+                           f"[0, {n - 1}] (0 is T1; {n} thrusters)")
+    names = [g.name for g in th.failure_groups]
+    for i, g in enumerate(th.failure_groups):
+        if not g.name or names.count(g.name) > 1:
+            probs.add(f"thrusters.failure_groups[{i}].name",
+                      f"value {g.name!r}: each group needs a unique, non-empty name")
+        if not g.thrusters:
+            probs.add(f"thrusters.failure_groups[{i}].thrusters", "lists no thruster")
+    for key in ("failed_group", "worst_case_failure"):
+        v = getattr(th, key)
+        if v and v not in names:
+            probs.add(f"thrusters.{key}", f"value {v!r} is not a failure group: one of "
+                      + (", ".join(repr(x) for x in names) or "(none defined in "
+                         "thrusters.failure_groups)"))
+
+
+def failed_thrusters(sc: Scenario) -> tuple[int, ...]:
+    """The thrusters that fail at ``thrusters.fail_at``: ``failed`` and ``failed_group``'s."""
+    th = sc.thrusters
+    idx = set(th.failed)
+    for g in th.failure_groups:
+        if g.name == th.failed_group:
+            idx |= set(g.thrusters)
+    return tuple(sorted(idx))
 
 
 def resolve_path(p: str, scenario_path: str | Path) -> Path:

@@ -190,9 +190,9 @@ def test_dask_sweep_equals_serial_bit_for_bit_skips_and_records_failures(tmp_pat
             np.testing.assert_array_equal(point[k].values, np.asarray(v, dtype=float), err_msg=k)
         # the results file the worker wrote is the serial one too (same time series)
         run = xr.open_dataset(out / str(point["results_file"].values)).load()
-        import io
-
-        serial = xr.open_dataset(io.BytesIO(rec["results"])).load()
+        serial_nc = tmp_path / f"serial_{c.key}.nc"  # one name per case: xarray caches files
+        serial_nc.write_bytes(rec["results"])
+        serial = xr.open_dataset(serial_nc).load()
         np.testing.assert_array_equal(run["tau_ice_b"].values, serial["tau_ice_b"].values)
         n_loaded += bool(np.abs(run["tau_ice_b"].values).max() > 0)
     assert n_loaded >= 4  # the comparison is not between empty loads: the hull met the ice
