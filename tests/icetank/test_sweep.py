@@ -112,10 +112,10 @@ def test_summary_dataset_places_each_record_at_its_index():
 
 def test_serial_engine_skips_done_cases_and_records_failures(tmp_path, monkeypatch):
     """In-process engine: a second call skips; a failing case is recorded, the others run."""
+    biases = "[[0.0, 0.0, 0.0], [5.0, 0.0, 0.0]]"
     spec = parse_sweep(_spec_text(scenario=CASE1, command="openwater", seeds="[3]",
                                   fixed={"run.duration": 2.0},
-                                  grid={"disturbance.bias_n": "[[0.0, 0.0, 0.0], [5.0, 0.0, 0.0]]"}),
-                       "<sweep>")
+                                  grid={"disturbance.bias_n": biases}), "<sweep>")
     res, status = run_sweep(spec, tmp_path, workers=0, progress=False)
     assert status == "complete" and (res["cases"], res["done"], res["skipped"]) == (2, 2, 0)
     res2, _ = run_sweep(spec, tmp_path, workers=0, progress=False)
