@@ -32,7 +32,7 @@ from icetank.build import (
     initial_pose_t,
 )
 from icetank.openwater import declare_signals, log_control
-from icetank.results import SignalLog, SnapshotLog, make_dataset, write_netcdf
+from icetank.results import Checkpointer, SignalLog, SnapshotLog, make_dataset, write_netcdf
 from icetank.runner import Progress, default_out, sigterm_as_interrupt
 from icetank.scenario import Scenario
 
@@ -126,11 +126,13 @@ class ClosedLoop:
         return res, out
 
     def run(self, duration: float | None = None, progress: bool = True,
-            snapshot_interval: float | None = None):
+            snapshot_interval: float | None = None, checkpoint: str | None = None):
         """Run for ``duration`` (default ``run.duration``); returns ``(dataset, summary, status)``.
 
         Ctrl-C (or SIGTERM) and solver failures stop the loop; the returned dataset then holds
-        what was computed, with ``status`` and ``stopped_at_s`` attributes.
+        what was computed, with ``status`` and ``stopped_at_s`` attributes. ``checkpoint``: a
+        results file rewritten every ``run.checkpoint_interval`` simulated seconds meanwhile
+        (status ``running``), so that a killed process leaves the run up to then.
         """
         sc = self.sc
         duration = sc.run.duration if duration is None else duration
@@ -146,6 +148,14 @@ class ClosedLoop:
         status, message = "complete", ""
         bar = Progress(n * self.period, progress, desc=f"dp {sc.meta.name}")
         t_wall0 = time.perf_counter()
+        ckpt = Checkpointer(checkpoint, sc.run.checkpoint_interval)
+
+        def partial():
+            return make_dataset(log, sc, status="running", stopped_at=self.t, snapshots=snaps,
+                                mode="dp", control_period_s=self.period,
+                                controlling_suite=sc.control.suite,
+                                controlling_observer=sc.control.observer)
+
         with sigterm_as_interrupt():
             try:
                 for _ in range(n):
@@ -164,6 +174,7 @@ class ClosedLoop:
                     err = math.hypot(out.eta_n[0] - self.app.setpoint_n[0],
                                      out.eta_n[1] - self.app.setpoint_n[1])
                     bar.update(res.t, pos_err=f"{err:.3f}m", floes=res.n_floes)
+                    ckpt.maybe_write(res.t, partial)
             except KeyboardInterrupt:
                 status, message = "interrupted", f"interrupted by the user at t = {self.t:.2f} s"
             except Exception as e:  # solver failure: keep what was computed
@@ -200,11 +211,12 @@ def run_dp(sc: Scenario, out: str | None = None, plot: str | None = None,
            progress: bool = True) -> tuple[dict, str]:
     """``icetank dp``: run, write the results file (also on failure) and optionally a figure."""
     loop = ClosedLoop(sc)
+    path = out or default_out(sc, f"dp_suite{sc.control.suite}")
     try:
-        ds, summary, status = loop.run(progress=progress)
+        ds, summary, status = loop.run(progress=progress, checkpoint=path)
     finally:
         loop.close()
-    path = write_netcdf(ds, out or default_out(sc, f"dp_suite{sc.control.suite}"))
+    path = write_netcdf(ds, path)
     summary["out"] = str(path)
     if plot:
         from icetank.plotting import plot_dp_run

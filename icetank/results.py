@@ -15,7 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["SignalLog", "SnapshotLog", "make_dataset", "write_netcdf", "read_results"]
+__all__ = ["SignalLog", "SnapshotLog", "make_dataset", "write_netcdf", "read_results",
+           "Checkpointer"]
 
 _COMPONENTS = {
     3: ("surge", "sway", "yaw"),
@@ -203,6 +204,42 @@ def write_netcdf(ds, path: str | Path) -> Path:
     ds.to_netcdf(tmp, engine="netcdf4", encoding=enc)
     os.replace(tmp, path)
     return path
+
+
+class Checkpointer:
+    """Rewrites a results file while a run goes on, so that a killed run leaves a file.
+
+    Every ``interval`` simulated seconds :meth:`maybe_write` replaces the file atomically
+    (:func:`write_netcdf`: a temporary file, then a rename) with the dataset built so far,
+    with ``status = "running"``. If the process is killed (SIGKILL, power loss) the file holds
+    the run up to the last checkpoint: at most ``interval`` s of simulated time are lost.
+
+    Parameters
+    ----------
+    path : path or None
+        The results file (None: do nothing).
+    interval : float
+        Simulated seconds between checkpoints (0: none).
+    """
+
+    def __init__(self, path: str | Path | None, interval: float):
+        self.path = None if path is None or interval <= 0 else Path(path)
+        self.interval = float(interval)
+        self.next = self.interval
+        self.count = 0
+
+    def due(self, t: float) -> bool:
+        return self.path is not None and t >= self.next - 1e-9
+
+    def maybe_write(self, t: float, build) -> bool:
+        """At a checkpoint time write ``build()`` (a Dataset); returns whether it wrote."""
+        if not self.due(t):
+            return False
+        write_netcdf(build(), self.path)
+        while self.next <= t + 1e-9:
+            self.next += self.interval
+        self.count += 1
+        return True
 
 
 def read_results(path: str | Path):

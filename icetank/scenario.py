@@ -264,6 +264,10 @@ class Run:
         0.0, "s", "time-series sample interval (0: every control period / 0.1 s)", lo=0.0,
         hi=1e3,
     )
+    checkpoint_interval: float = spec(
+        10.0, "s", "rewrite the results file every this many simulated seconds while running "
+        "(a killed run loses at most this much; 0: only at the end)", lo=0.0, hi=1e6,
+    )
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,7 @@ import numpy as np
 
 from dp.frames import vec_n_to_b
 from icetank.build import build_field, build_hull, build_tank, init_taichi, initial_pose_t
-from icetank.results import SignalLog, SnapshotLog, make_dataset, write_netcdf
+from icetank.results import Checkpointer, SignalLog, SnapshotLog, make_dataset, write_netcdf
 from icetank.runner import Progress, default_out, sigterm_as_interrupt
 from icetank.scenario import Scenario
 
@@ -83,6 +83,14 @@ def run_towing(sc: Scenario, out: str | None = None, progress: bool = True,
     splits = 0
     status, message, t = "complete", "", 0.0
     bar = Progress(n * period, progress, desc=f"tow {sc.meta.name}")
+    out_path = (out or default_out(sc, "tow")) if write else None
+    ckpt = Checkpointer(out_path, sc.run.checkpoint_interval)
+
+    def partial():
+        return make_dataset(log, sc, status="running", stopped_at=t, snapshots=snaps,
+                            mode="towing", towing_speed_m_s=sc.run.speed,
+                            oblique_angle_deg=sc.run.heading_deg)
+
     with sigterm_as_interrupt():
         try:
             for _ in range(n):
@@ -96,6 +104,7 @@ def run_towing(sc: Scenario, out: str | None = None, progress: bool = True,
                            tau_hydro_b=res.tau_hydro_b, tau_carriage_b=res.tau_carriage_b,
                            floe_count=res.n_floes, splits=res.splits)
                 bar.update(t, X_ice=f"{res.tau_ice_b[0]:.2f}N")
+                ckpt.maybe_write(t, partial)
         except KeyboardInterrupt:
             status, message = "interrupted", f"interrupted by the user at t = {t:.2f} s"
         except Exception as e:  # solver failure: keep what was computed
@@ -113,6 +122,6 @@ def run_towing(sc: Scenario, out: str | None = None, progress: bool = True,
         ds = make_dataset(log, sc, status=status, stopped_at=t, message=message,
                           snapshots=snaps, summary=summary, mode="towing",
                           towing_speed_m_s=sc.run.speed, oblique_angle_deg=sc.run.heading_deg)
-        path = write_netcdf(ds, out or default_out(sc, "tow"))
+        path = write_netcdf(ds, out_path)
         summary["out"] = str(path)
     return summary, status
