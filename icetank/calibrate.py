@@ -6,7 +6,8 @@ reflective) to the mean ice loads of a towing-test CSV (format below), with the 
 loads averaged over S ice seeds. The same S seeds are used at every trial point (common random
 numbers), so the objective changes only through the coefficients and is smooth enough for finite
 differences. Every towing run of a trial point (rows x seeds, and for the Jacobian one set per
-fitted key) is dispatched in parallel through :func:`run_batch`.
+fitted key) is dispatched in parallel through :func:`run_batch`, which hands them to the sweep
+engine (:mod:`icetank.sweep`, Dask).
 
 The towing CSV (model scale, SI; one row per towing test; ``#`` lines are comments)::
 
@@ -52,7 +53,6 @@ __all__ = [
     "read_towing_csv",
     "write_towing_csv",
     "parse_fit_keys",
-    "tow_task",
     "run_batch",
     "close_clients",
     "model_means",
@@ -287,85 +287,76 @@ def parse_fit_keys(sc: Scenario, specs: list[str] | None, source: str = "--fit")
 # --------------------------------------------------------------------------------------------
 
 
-def tow_task(scenario_path: str, overrides: tuple[str, ...]) -> list[float]:
-    """One towing run (in a worker): the mean ``tau_ice_b`` [N, N, N m], or NaNs on failure."""
-    from icetank.towing import run_towing
-
-    sc = load_scenario(scenario_path, list(overrides))
-    summary, status = run_towing(sc, progress=False, write=False)
-    if status != "complete":
-        return [math.nan] * 3
-    return [float(v) for v in summary["mean_tau_ice_b"]]
+_ENGINES: dict = {}
 
 
-_CLIENTS: dict = {}
+def _engine(work_dir: str | Path | None, scheduler: str | None, n_workers: int | None):
+    """The sweep engine for this work folder and cluster (kept open between trial points)."""
+    import tempfile
 
+    from icetank.sweep import Engine
 
-def _client(scheduler: str | None, n_workers: int | None):
-    """A dask.distributed client: to ``scheduler`` (an address) or to a LocalCluster of worker
-    processes with one thread each (Taichi keeps one runtime per process)."""
-    key = (scheduler, n_workers)
-    if key in _CLIENTS:
-        return _CLIENTS[key]
-    from dask.distributed import Client, LocalCluster
-
-    if scheduler:
-        client = Client(scheduler)
-    else:
-        import os
-
-        n = n_workers or max(1, min(os.cpu_count() or 1, 8))
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               dashboard_address=None)
-        client = Client(cluster)
-    _CLIENTS[key] = client
-    return client
+    key = (str(work_dir) if work_dir else None, scheduler, n_workers)
+    if key not in _ENGINES:
+        d = Path(work_dir) if work_dir else Path(tempfile.mkdtemp(prefix="icetank-calibrate-"))
+        _ENGINES[key] = Engine(d, workers=n_workers, scheduler=scheduler, progress=False)
+    return _ENGINES[key]
 
 
 def close_clients() -> None:
-    """Close the clients (and local clusters) :func:`run_batch` opened."""
-    for client in list(_CLIENTS.values()):
-        cluster = getattr(client, "cluster", None)
-        client.close()
-        if cluster is not None:
-            cluster.close()
-    _CLIENTS.clear()
+    """Close the sweep engines (and their Dask clients and local clusters) opened here."""
+    for eng in list(_ENGINES.values()):
+        eng.close()
+    _ENGINES.clear()
 
 
 def run_batch(tasks: list[tuple[str, tuple[str, ...]]], scheduler: str | None = None,
-              n_workers: int | None = None) -> list[list[float]]:
+              n_workers: int | None = None, work_dir: str | Path | None = None
+              ) -> list[list[float]]:
     """Run towing tasks ``(scenario_path, overrides)`` in parallel; their mean loads, in order.
 
-    This is the seam to the sweep engine: runs go to a ``dask.distributed`` cluster (the one at
-    ``scheduler``, else a LocalCluster of ``n_workers`` processes). ``scheduler="serial"`` runs
-    them here one after the other (for debugging).
+    The runs go through the sweep engine (:class:`icetank.sweep.Engine`): on the Dask cluster at
+    ``scheduler``, else on a LocalCluster of ``n_workers`` processes (default one per core);
+    ``scheduler="serial"`` runs them here one after the other. Each case's record and results
+    file are kept under ``work_dir/runs`` (a temporary folder by default), so a second
+    calibration with the same folder skips the runs already made.
     """
+    from icetank.sweep import make_case
+
     if scheduler == "serial":
-        return [tow_task(p, o) for p, o in tasks]
-    client = _client(scheduler, n_workers)
-    futures = [client.submit(tow_task, p, tuple(o), pure=False) for p, o in tasks]
-    return client.gather(futures)
+        scheduler, n_workers = None, 0
+    eng = _engine(work_dir, scheduler, n_workers)
+    cases = [make_case("tow", p, tuple(o) + ("run.snapshot_interval=0.0",)) for p, o in tasks]
+    records, _counts = eng.run(cases, desc="towing runs")
+    out = []
+    for c in cases:
+        rec = records.get(c.key, {})
+        m = rec.get("summary", {}).get("mean_tau_ice_b") if rec.get("status") == "complete" \
+            else None
+        out.append([float(v) for v in m] if m is not None else [math.nan] * 3)
+    return out
 
 
 def model_means(sc: Scenario, rows: list[TowingRow], seeds: list[int],
                 values: dict[str, float] | None = None, scheduler: str | None = None,
-                n_workers: int | None = None) -> np.ndarray:
+                n_workers: int | None = None, work_dir: str | Path | None = None) -> np.ndarray:
     """Model mean loads per row and seed at the given key values: array (rows, seeds, 3)."""
     extra = [f"{k}={v!r}" for k, v in (values or {}).items()]
     tasks = [(sc.path, tuple(sc.overrides) + tuple(r.overrides()) + (f"ice.seed={s}",)
               + tuple(extra)) for r in rows for s in seeds]
-    out = run_batch(tasks, scheduler, n_workers)
+    out = run_batch(tasks, scheduler, n_workers, work_dir=work_dir)
     return np.asarray(out, dtype=float).reshape(len(rows), len(seeds), 3)
 
 
 def synthesize_rows(sc: Scenario, rows: list[TowingRow], seeds: list[int],
                     values: dict[str, float] | None = None, scheduler: str | None = None,
-                    n_workers: int | None = None) -> list[TowingRow]:
+                    n_workers: int | None = None, work_dir: str | Path | None = None
+                    ) -> list[TowingRow]:
     """Towing data made by the model itself (seed-mean loads at ``values``), for
     identifiability tests and the shipped example CSV; the rows' own loads are replaced."""
     import dataclasses
 
-    m = model_means(sc, rows, seeds, values, scheduler, n_workers).mean(1)
+    m = model_means(sc, rows, seeds, values, scheduler, n_workers, work_dir).mean(1)
     return [dataclasses.replace(r, mean=tuple(float(v) for v in m[j]))
             for j, r in enumerate(rows)]
 
@@ -430,7 +421,7 @@ class CalibrationResult:
 def calibrate(sc: Scenario, rows: list[TowingRow], keys: list[FitKey], seeds: list[int],
               scheduler: str | None = None, n_workers: int | None = None,
               rel_step: float = 0.05, xtol: float = 1e-3, max_nfev: int = 30,
-              log=None) -> CalibrationResult:
+              log=None, work_dir: str | Path | None = None) -> CalibrationResult:
     """Fit ``keys`` to ``rows`` by bounded least squares over the seed-averaged mean loads.
 
     Parameters
@@ -442,6 +433,8 @@ def calibrate(sc: Scenario, rows: list[TowingRow], keys: list[FitKey], seeds: li
         Stop when a step changes the keys by less than this, relative.
     max_nfev : int
         Most objective evaluations (each is rows x seeds towing runs).
+    work_dir : path or None
+        The sweep engine's folder (records and results of every run; reused on a rerun).
     """
     from scipy.optimize import least_squares
 
@@ -468,7 +461,8 @@ def calibrate(sc: Scenario, rows: list[TowingRow], keys: list[FitKey], seeds: li
                 extra = tuple(f"{k}={v!r}" for k, v in vals.items())
                 tasks += [(sc.path, tuple(sc.overrides) + tuple(r.overrides())
                            + (f"ice.seed={s}",) + extra) for r in rows for s in seeds]
-            out = np.asarray(run_batch(tasks, scheduler, n_workers), dtype=float)
+            out = np.asarray(run_batch(tasks, scheduler, n_workers, work_dir=work_dir),
+                             dtype=float)
             runs[0] += len(tasks)
             out = out.reshape(len(todo), len(rows), len(seeds), 3)
             for p, m in zip(todo, out):

@@ -240,19 +240,20 @@ def cmd_calibrate(args) -> int:
     sc = _load(args)
     if args.seeds < 1 or args.seeds > 1000:
         raise ScenarioError([f"calibrate: --seeds must be in [1, 1000] (got {args.seeds})"])
-    if args.workers is not None and args.workers < 1:
-        raise ScenarioError([f"calibrate: --workers must be >= 1 (got {args.workers})"])
+    if args.workers is not None and args.workers < 0:
+        raise ScenarioError([f"calibrate: --workers must be >= 0 (got {args.workers})"])
     if args.max_evals < 1:
         raise ScenarioError([f"calibrate: --max-evals must be >= 1 (got {args.max_evals})"])
     rows = read_towing_csv(args.data)
     keys = parse_fit_keys(sc, args.fit)
     seeds = [int(sc.ice.seed) + k for k in range(args.seeds)]
+    out = Path(args.out or Path("results") / f"{sc.meta.name}_calibrated.toml")
+    work = out.with_name(out.stem + "_runs")
     try:
         result = calibrate(sc, rows, keys, seeds, scheduler=args.scheduler,
-                           n_workers=args.workers, max_nfev=args.max_evals)
+                           n_workers=args.workers, max_nfev=args.max_evals, work_dir=work)
     finally:
         close_clients()
-    out = args.out or Path("results") / f"{sc.meta.name}_calibrated.toml"
     summary = write_calibration(sc, result, out)
     for k, d in summary["fitted"].items():
         _log(f"{k} = {d['value']:.6g} +- {d['stderr']:.2g} (start {d['start']:g})")
@@ -400,12 +401,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="dask.distributed scheduler to run on (default: a local cluster)")
     p.add_argument("--workers", type=int, metavar="N",
-                   help="local cluster worker processes (default: the CPU count, at most 8)")
+                   help="local cluster worker processes (default: one per core; 0: no Dask, "
+                        "in this process)")
     p.add_argument("--max-evals", type=int, default=30,
                    help="most trial points of the optimiser (default 30)")
     p.add_argument("--out", metavar="FILE.toml",
                    help="calibrated scenario (default results/NAME_calibrated.toml); FILE.json "
-                        "and FILE.png are written beside it")
+                        "and FILE.png are written beside it, every towing run under "
+                        "FILE_runs/ (reused by a second call)")
     p.set_defaults(func=cmd_calibrate)
 
     p = sub.add_parser("animate", help="draw a results file's ice snapshots as MP4 or GIF")

@@ -94,7 +94,7 @@ def test_fit_keys_defaults_bounds_and_errors():
 
 # An analytic stand-in for the ice tank, swapped in at the run_batch seam: the mean load grows
 # with the drag coefficient and the speed; each seed adds a fixed offset (common random numbers).
-def _fake_batch(tasks, scheduler=None, n_workers=None):
+def _fake_batch(tasks, scheduler=None, n_workers=None, work_dir=None):
     out = []
     for _path, ovr in tasks:
         d = dict(o.split("=", 1) for o in ovr)
