@@ -9,6 +9,16 @@ from icetank.figures import list_notebooks, run_notebook
 
 BOOKS = list_notebooks()
 
+# What `icetank figures --quick` must write (the paper's figures, the open-water figure and one
+# animation), by notebook
+EXPECTED = {
+    "01_ice_field": ["ice_field_exp4100.png"],  # Figure 6
+    "02_towing_calibration": ["figure5_towing_comparison.png"],  # Figure 5
+    "03_case_study": ["case_study_figure10.png", "figure9_external_loads.png",
+                      "case2_suite1_animation.gif"],  # Figures 10 and 9, the animation
+    "04_open_water_tuning": ["openwater_tuning.png"],
+}
+
 
 def test_there_are_notebooks():
     names = {b.stem for b in BOOKS}
@@ -24,3 +34,5 @@ def test_notebook_quick(book, tmp_path):
     )
     assert "checks passed" in outputs
     assert any(p.suffix == ".png" for p in tmp_path.iterdir()), "the notebook wrote its figure"
+    for name in EXPECTED.get(book.stem, []):
+        assert (tmp_path / name).is_file(), f"{book.name} did not write {name}"
