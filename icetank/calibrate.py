@@ -614,8 +614,8 @@ def write_calibration(sc: Scenario, result: CalibrationResult, out: str | Path) 
     jpath = out.with_suffix(".json")
     jpath.write_text(json.dumps(summary, indent=1), encoding="utf-8")
     fig = plot_model_vs_data(
-        result.rows, {"model at the start": result.model_start,
-                      "model calibrated": result.model_fit},
+        result.rows, {"model at the start (bars: seed spread)": result.model_start,
+                      "model calibrated (bars: seed spread)": result.model_fit},
         out.with_suffix(".png"),
         title="calibration: " + ", ".join(f"{k} = {v:.4g}" for k, v in result.values.items()))
     summary["results"] = str(jpath)
