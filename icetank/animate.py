@@ -92,7 +92,7 @@ def _floe_polygons(ds, k: int) -> list[np.ndarray]:
 
 
 def animate_results(results, out: str | Path, fps: float = 10.0, every: int = 1,
-                    dpi: int = 80, progress: bool = False) -> dict:
+                    dpi: int = 100, progress: bool = False) -> dict:
     """Write an animation of a results file's snapshots; returns a summary dict.
 
     Parameters
