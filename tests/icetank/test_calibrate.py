@@ -153,7 +153,7 @@ def test_identifiability_through_the_cli(tmp_path):
     fit = s["fitted"]["water.linear_form_drag"]
     # Tolerance 0.04 (5 %): the mean ice load changes by only ~3 % of its value between 0.4 and
     # 0.8 in these 20 s runs, and the seed-averaged objective wiggles on a scale of ~0.01 in the
-    # coefficient (contacts switch as floes drift differently); 0.8044 was measured
+    # coefficient (contacts switch as floes drift differently); 0.790 was measured
     assert fit["value"] == pytest.approx(0.8, abs=0.04), s
     assert s["cost"] < 0.05 * s["cost_start"]
     assert out.exists() and out.with_suffix(".png").exists() and out.with_suffix(".json").exists()
