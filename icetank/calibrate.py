@@ -27,10 +27,13 @@ Everything else (tank, floe sizes, strengths, duration) comes from the scenario.
 
 The residual of row j, component c is ``(model_jc - data_jc) / scale_c`` with ``scale_c`` the
 root mean square of the data's component c over all rows (so surge, sway and yaw weigh alike
-whatever their units); components whose data are all zero are left out. The uncertainty is the
-usual linearised one, ``cov = s^2 (J^T J)^-1`` with ``s^2 = SSE / (m - p)`` (m residuals, p keys),
-from the finite-difference Jacobian at the optimum; it reflects misfit and seed noise as seen by
-the residuals, not model-form error.
+whatever their units); components whose data are all zero are left out. Two uncertainty
+estimates come from the finite-difference Jacobian J at the optimum: ``stderr``, the usual
+linearised one, ``cov = s^2 (J^T J)^-1`` with ``s^2 = SSE / (m - p)`` (m residuals, p keys),
+which reflects the misfit; and ``stderr_seeds``, the spread the fitted value would have with
+other ice seeds, ``A Sigma A^T`` with ``A = (J^T J)^-1 J^T`` and ``Sigma`` the squared standard
+errors of the seed means (needs S >= 2). Neither covers model-form error, nor the roughness of the
+objective between trial points (contacts switch as the coefficient changes).
 """
 
 from __future__ import annotations
@@ -373,6 +376,7 @@ class CalibrationResult:
     keys: list[FitKey]
     x: np.ndarray
     stderr: np.ndarray
+    stderr_seeds: np.ndarray
     rows: list[TowingRow]
     seeds: list[int]
     components: list[int]
@@ -398,9 +402,11 @@ class CalibrationResult:
     def summary(self) -> dict:
         res = self.residuals()
         return {
-            "fitted": {k.key: {"value": float(v), "stderr": float(e), "start": k.x0,
+            "fitted": {k.key: {"value": float(v), "stderr": float(e),
+                               "stderr_seeds": float(es), "start": k.x0,
                                "bounds": [k.lo, k.hi]}
-                       for k, v, e in zip(self.keys, self.x, self.stderr)},
+                       for k, v, e, es in zip(self.keys, self.x, self.stderr,
+                                              self.stderr_seeds)},
             "seeds": list(self.seeds),
             "components": [COMPONENTS[c] for c in self.components],
             "scale": {COMPONENTS[c]: float(self.scale[c]) for c in self.components},
@@ -505,14 +511,23 @@ def calibrate(sc: Scenario, rows: list[TowingRow], keys: list[FitKey], seeds: li
     p = len(sol.x)
     sse = float(sol.fun @ sol.fun)
     s2 = sse / (m - p) if m > p else math.nan
+    m_fit = evaluate([sol.x])[0]
+    # seed noise of each residual: the standard error of the seed mean, scaled like the residual
+    sig = (m_fit.std(1, ddof=1) / math.sqrt(len(seeds)) if len(seeds) > 1
+           else np.full((len(rows), 3), math.nan)) / scale
+    sig = sig[:, comps].ravel()
     try:
-        cov = s2 * np.linalg.inv(J.T @ J)
-        stderr = np.sqrt(np.clip(np.diag(cov), 0.0, None))
+        JtJ_inv = np.linalg.inv(J.T @ J)
+        stderr = np.sqrt(np.clip(np.diag(s2 * JtJ_inv), 0.0, None))
+        A = JtJ_inv @ J.T  # the linearised map from residual perturbations to key changes
+        stderr_seeds = np.sqrt(np.clip(np.diag(A @ np.diag(sig**2) @ A.T), 0.0, None))
     except np.linalg.LinAlgError:
         stderr = np.full(p, math.inf)  # a key the data do not constrain
+        stderr_seeds = np.full(p, math.inf)
     return CalibrationResult(
-        keys=keys, x=sol.x, stderr=stderr, rows=rows, seeds=list(seeds), components=comps,
-        scale=scale, model_start=evaluate([x0])[0], model_fit=evaluate([sol.x])[0],
+        keys=keys, x=sol.x, stderr=stderr, stderr_seeds=stderr_seeds, rows=rows,
+        seeds=list(seeds), components=comps,
+        scale=scale, model_start=evaluate([x0])[0], model_fit=m_fit,
         cost_start=0.5 * float(r_start @ r_start), cost=float(sol.cost), nfev=int(sol.nfev),
         runs=runs[0], message=str(sol.message), history=history)
 
@@ -603,9 +618,9 @@ def write_calibration(sc: Scenario, result: CalibrationResult, out: str | Path) 
                                                        for k, v in result.values.items()])
     lines = [f"# Calibrated by icetank calibrate from {sc.path}"
              + (f" with {' '.join(sc.overrides)}" if sc.overrides else "")]
-    for k, e in zip(result.keys, result.stderr):
-        lines.append(f"#   {k.key} = {result.values[k.key]:.6g} +- {e:.2g} (start {k.x0:g}, "
-                     f"bounds [{k.lo:g}, {k.hi:g}])")
+    for k, e, es in zip(result.keys, result.stderr, result.stderr_seeds):
+        lines.append(f"#   {k.key} = {result.values[k.key]:.6g} +- {e:.2g} (misfit), +- "
+                     f"{es:.2g} (seeds) (start {k.x0:g}, bounds [{k.lo:g}, {k.hi:g}])")
     lines.append(f"#   {len(result.rows)} towing rows x seeds {result.seeds}; cost "
                  f"{result.cost_start:.4g} -> {result.cost:.4g}")
     out.write_text("\n".join(lines) + "\n" + cal.to_toml(), encoding="utf-8")

@@ -256,13 +256,16 @@ def cmd_calibrate(args) -> int:
         close_clients()
     summary = write_calibration(sc, result, out)
     for k, d in summary["fitted"].items():
-        _log(f"{k} = {d['value']:.6g} +- {d['stderr']:.2g} (start {d['start']:g})")
+        _log(f"{k} = {d['value']:.6g} +- {d['stderr']:.2g} (misfit) +- "
+             f"{d['stderr_seeds']:.2g} (seeds) (start {d['start']:g})")
     _log(f"wrote {summary['scenario']}, {summary['results']}, {summary['figure']}")
     if args.json:
         _print_summary(summary, True)
     else:
         flat = {f"{k}": d["value"] for k, d in summary["fitted"].items()}
         flat.update({f"{k}_stderr": d["stderr"] for k, d in summary["fitted"].items()})
+        flat.update({f"{k}_stderr_seeds": d["stderr_seeds"]
+                     for k, d in summary["fitted"].items()})
         flat.update(cost_start=summary["cost_start"], cost=summary["cost"],
                     runs=summary["runs"], scenario=summary["scenario"])
         _print_summary(flat, False)

@@ -124,6 +124,9 @@ def test_fit_recovers_analytic_coefficients(monkeypatch):
     assert np.all(np.abs(res.residuals()) < 1e-3)
     s = res.summary()
     assert set(s["fitted"]) == set(truth) and len(s["residuals"]) == 3
+    # seed noise: the stand-in's seed offsets over seeds 1, 2, 3 are -0.04, -0.02, 0 (std 0.02);
+    # propagated, they give a finite, positive spread of each key
+    assert np.all(np.isfinite(res.stderr_seeds)) and np.all(res.stderr_seeds > 0)
 
 
 @pytest.mark.slow
