@@ -252,6 +252,9 @@ def cmd_calibrate(args) -> int:
     try:
         result = calibrate(sc, rows, keys, seeds, scheduler=args.scheduler,
                            n_workers=args.workers, max_nfev=args.max_evals, work_dir=work)
+    except RuntimeError as e:  # a towing run failed: its record is under work/runs
+        _log(f"icetank calibrate: {e} (records under {work / 'runs'})")
+        return EXIT_RUN_FAILED
     finally:
         close_clients()
     summary = write_calibration(sc, result, out)
