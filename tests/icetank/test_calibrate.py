@@ -139,7 +139,8 @@ def test_identifiability_through_the_cli(tmp_path):
              "ice.floe_size.std=0.1", "run.start_x=5.0", "run.snapshot_interval=0.0",
              "run.duration=20.0", "ice.clear_zone=0.02"]
     sc = load_scenario(EXP4100, small)
-    spec = [TowingRow("A", 0.047, 180.0, (0, 0, 0)), TowingRow("B", 0.047, 170.0, (0, 0, 0)),
+    # two oblique tows (170 deg: all three components load), one at a lower concentration
+    spec = [TowingRow("B", 0.047, 170.0, (0, 0, 0)),
             TowingRow("C", 0.03, 170.0, (0, 0, 0), concentration=0.6)]
     seeds = [4100, 4101]
     rows = synthesize_rows(sc, spec, seeds, {"water.linear_form_drag": 0.8}, scheduler="serial")
@@ -156,7 +157,7 @@ def test_identifiability_through_the_cli(tmp_path):
     fit = s["fitted"]["water.linear_form_drag"]
     # Tolerance 0.04 (5 %): the mean ice load changes by only ~3 % of its value between 0.4 and
     # 0.8 in these 20 s runs, and the seed-averaged objective wiggles on a scale of ~0.01 in the
-    # coefficient (contacts switch as floes drift differently); 0.790 was measured
+    # coefficient (contacts switch as floes drift differently); 0.805 was measured
     assert fit["value"] == pytest.approx(0.8, abs=0.04), s
     assert s["cost"] < 0.05 * s["cost_start"]
     assert out.exists() and out.with_suffix(".png").exists() and out.with_suffix(".json").exists()
