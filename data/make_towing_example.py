@@ -7,6 +7,8 @@ from icetank.scenario import load_scenario
 # Table 3: experiment -> (psi_r deg, c, h m)
 T3 = {"4100": (170.0, 0.817, 0.0287), "4200": (170.0, 0.677, 0.0287),
       "5100": (180.0, 0.842, 0.0243), "5200": (180.0, 0.702, 0.0243)}
+
+
 def main():
     sc = load_scenario("data/dypic/exp4100.toml")
     spec = [TowingRow(e, v, h, (0.0, 0.0, 0.0), concentration=c, thickness=t)
@@ -20,5 +22,7 @@ def main():
         "Not measurements: calibrating exp4100.toml to it should give linear_form_drag near 0.8.\n"
         "Loads: mean ice load ON the vessel in {b} [N, N, N m] (resistance: negative X_mean)."))
     close_clients()
+
+
 if __name__ == "__main__":
     main()
