@@ -31,6 +31,7 @@ import numpy as np
 from .allocation import NullspaceAllocator
 from .controller import NonlinearPID
 from .drift import EllipticDrift, LinearDrift, NoDrift
+from .failures import FailureSchedule, ThrusterFailure
 from .frames import eta_n_from_t, nu_b_from_t, vec_b_to_n
 from .observers import KalmanObserver, ObserverCost, PassiveObserver
 from .params import ObserverCostParams, VesselModel
@@ -98,6 +99,8 @@ class ControlApplication:
     observer_uses_produced_thrust : bool
         Feed the observers the produced thrust load instead of the commanded one (default
         False: commanded, as on a real vessel; see the module docstring).
+    failure : ThrusterFailure or None
+        Thrusters that stop at ``failure.fail_at`` (s); the allocation then uses the others.
     """
 
     def __init__(
@@ -116,6 +119,7 @@ class ControlApplication:
         cost_params: ObserverCostParams | None = None,
         b_true_n=None,
         observer_uses_produced_thrust: bool = False,
+        failure: ThrusterFailure | None = None,
     ) -> None:
         self.vessel = vessel
         self.sensors = sensors
@@ -136,6 +140,7 @@ class ControlApplication:
         self.observer_uses_produced_thrust = bool(observer_uses_produced_thrust)
         self._inv_f_max = 1.0 / np.asarray(self.allocator.f_max, dtype=float)
         self._zero3 = np.zeros(3)
+        self.failure = None if failure is None else FailureSchedule(failure)
         self.reset(0.0, np.asarray(self.drift.params.eta0_t, float), np.zeros(3))
 
     @property
@@ -173,6 +178,8 @@ class ControlApplication:
         self._tau_applied = np.zeros(3)
         self._tau_commanded = np.zeros(3)
         self._saturated = False
+        if self.failure is not None:
+            self.failure.reset(self.allocator)
 
     def reset_from_tank(self, t0: float, eta_t0, eta_t_dot0, b0_n=None) -> None:
         """:meth:`reset` from the tank-frame motion: ``nu_b0 = R^T (eta_t_dot0 - eta_id_dot)``.
@@ -219,6 +226,8 @@ class ControlApplication:
             xs.append(obs.update(yy, tau_prev, h, wind))
         xhat = xs[0]
         ref = self.reference.update(self.setpoint_n, h)
+        if self.failure is not None:
+            self.failure.update(t, self.allocator, self.thrusters)
         tau_cmd = self.controller.update(
             xhat[:3], xhat[3:6], ref.eta_d, ref.nu_d, ref.nu_d_dot, h, wind, self._saturated
         )

@@ -67,6 +67,19 @@ def _scenario_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON summary as the last line")
 
 
+def _sweep_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--out", required=True, metavar="DIR", help="sweep folder (runs/, summary.nc)")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="LocalCluster worker processes (default: one per core; 0: run the "
+                        "cases one after another in this process, without Dask)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="address of an existing Dask scheduler, e.g. tcp://10.0.0.5:8786")
+    p.add_argument("--set", dest="overrides", action="append", default=[],
+                   metavar="SECTION.KEY=VALUE", help="extra fixed override (repeatable)")
+    p.add_argument("--json", action="store_true", help="print one JSON summary as the last line")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+
 def _load(args, extra: list[str] | None = None) -> Scenario:
     return load_scenario(args.scenario, list(args.overrides) + list(extra or []))
 
@@ -180,7 +193,7 @@ def cmd_tow(args) -> int:
 
     sc = _load(args, _option_overrides(args, {
         "speed": "run.speed", "heading_deg": "run.heading_deg", "duration": "run.duration",
-        "seed": "ice.seed"}))
+        "seed": "ice.seed", "snapshot_interval": "run.snapshot_interval"}))
     summary, status = run_towing(sc, out=args.out, progress=not args.no_progress)
     _print_summary(summary, args.json)
     return _status_code(status)
@@ -207,9 +220,86 @@ def cmd_dp(args) -> int:
     extra = _control_extra(args)
     if args.ice_seed is not None:
         extra.append(f"ice.seed={args.ice_seed}")
+    if args.snapshot_interval is not None:
+        extra.append(f"run.snapshot_interval={args.snapshot_interval!r}")
     sc = _load(args, extra)
     summary, status = run_dp(sc, out=args.out, plot=args.plot, progress=not args.no_progress)
     _print_summary(summary, args.json)
+    return _status_code(status)
+
+
+def cmd_calibrate(args) -> int:
+    from icetank.calibrate import (
+        calibrate,
+        close_clients,
+        parse_fit_keys,
+        read_towing_csv,
+        write_calibration,
+    )
+
+    sc = _load(args)
+    if args.seeds < 1 or args.seeds > 1000:
+        raise ScenarioError([f"calibrate: --seeds must be in [1, 1000] (got {args.seeds})"])
+    if args.workers is not None and args.workers < 0:
+        raise ScenarioError([f"calibrate: --workers must be >= 0 (got {args.workers})"])
+    if args.max_evals < 1:
+        raise ScenarioError([f"calibrate: --max-evals must be >= 1 (got {args.max_evals})"])
+    rows = read_towing_csv(args.data)
+    keys = parse_fit_keys(sc, args.fit)
+    seeds = [int(sc.ice.seed) + k for k in range(args.seeds)]
+    out = Path(args.out or Path("results") / f"{sc.meta.name}_calibrated.toml")
+    work = out.with_name(out.stem + "_runs")
+    try:
+        result = calibrate(sc, rows, keys, seeds, scheduler=args.scheduler,
+                           n_workers=args.workers, max_nfev=args.max_evals, work_dir=work)
+    except RuntimeError as e:  # a towing run failed: its record is under work/runs
+        _log(f"icetank calibrate: {e} (records under {work / 'runs'})")
+        return EXIT_RUN_FAILED
+    finally:
+        close_clients()
+    summary = write_calibration(sc, result, out)
+    for k, d in summary["fitted"].items():
+        _log(f"{k} = {d['value']:.6g} +- {d['stderr']:.2g} (misfit) +- "
+             f"{d['stderr_seeds']:.2g} (seeds) (start {d['start']:g})")
+    _log(f"wrote {summary['scenario']}, {summary['results']}, {summary['figure']}")
+    if args.json:
+        _print_summary(summary, True)
+    else:
+        flat = {f"{k}": d["value"] for k, d in summary["fitted"].items()}
+        flat.update({f"{k}_stderr": d["stderr"] for k, d in summary["fitted"].items()})
+        flat.update({f"{k}_stderr_seeds": d["stderr_seeds"]
+                     for k, d in summary["fitted"].items()})
+        flat.update(cost_start=summary["cost_start"], cost=summary["cost"],
+                    runs=summary["runs"], scenario=summary["scenario"])
+        _print_summary(flat, False)
+    return EXIT_OK
+
+
+def cmd_animate(args) -> int:
+    from icetank.animate import animate_results
+
+    summary = animate_results(args.results, args.out, fps=args.fps, every=args.every,
+                              progress=not args.json)
+    _log(f"wrote {summary['out']} ({summary['frames']} frames, {summary['writer']})")
+    summary.pop("snapshot_times")
+    _print_summary(summary, args.json)
+    return EXIT_OK
+
+def cmd_sweep(args) -> int:
+    from icetank.sweep import load_sweep, run_sweep
+
+    spec = load_sweep(args.spec, args.overrides)
+    result, status = run_sweep(spec, args.out, workers=args.workers, scheduler=args.scheduler,
+                               progress=not args.no_progress)
+    _print_summary(result, args.json)
+    return _status_code(status)
+
+
+def cmd_capability(args) -> int:
+    from icetank.capability import run_capability_cli
+
+    result, status = run_capability_cli(args)
+    _print_summary(result, args.json)
     return _status_code(status)
 
 
@@ -278,6 +368,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, help="ice-field seed (ice.seed)")
     p.add_argument("--out", metavar="FILE.nc", help="results file (default results/NAME_tow.nc)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--snapshot-interval", type=float, metavar="S",
+                   help="ice-field snapshots every S seconds (run.snapshot_interval; e.g. 0.5 "
+                        "for an animation)")
     p.set_defaults(func=cmd_tow)
 
     for name, helptext, func in (
@@ -293,9 +386,79 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--out", metavar="FILE.nc", help="results file")
         p.add_argument("--no-progress", action="store_true", help="no progress bar")
         if name == "dp":
+            p.add_argument("--snapshot-interval", type=float, metavar="S",
+                           help="ice-field snapshots every S seconds (run.snapshot_interval; "
+                                "e.g. 0.5 for an animation)")
             p.add_argument("--ice-seed", type=int, help="ice-field seed (ice.seed)")
             p.add_argument("--plot", metavar="FILE.png", help="also draw the run's main figure")
         p.set_defaults(func=func)
+
+    p = sub.add_parser("calibrate", help="fit scenario keys to towing-test data (a CSV)")
+    _scenario_args(p)
+    p.add_argument("--data", required=True, metavar="TOWING.csv",
+                   help="towing data, one row per test (format: README, icetank.calibrate)")
+    p.add_argument("--fit", action="append", default=None, metavar="KEY[=LO:HI]",
+                   help="a scenario key to fit, with optional bounds (repeatable; default the "
+                        "Table 1 drag coefficients water.linear_form_drag, "
+                        "water.angular_form_drag, water.skin_friction)")
+    p.add_argument("--seeds", type=int, default=2, metavar="S",
+                   help="ice seeds per row: ice.seed, ice.seed + 1, ... (default 2); the same "
+                        "at every trial point")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="dask.distributed scheduler to run on (default: a local cluster)")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="local cluster worker processes (default: one per core; 0: no Dask, "
+                        "in this process)")
+    p.add_argument("--max-evals", type=int, default=30,
+                   help="most trial points of the optimiser (default 30)")
+    p.add_argument("--out", metavar="FILE.toml",
+                   help="calibrated scenario (default results/NAME_calibrated.toml); FILE.json "
+                        "and FILE.png are written beside it, every towing run under "
+                        "FILE_runs/ (reused by a second call)")
+    p.set_defaults(func=cmd_calibrate)
+
+    p = sub.add_parser("animate", help="draw a results file's ice snapshots as MP4 or GIF")
+    p.add_argument("results", help="results file (.nc) of icetank tow / dp")
+    p.add_argument("--out", required=True, metavar="FILE.mp4|FILE.gif",
+                   help="animation file; MP4 needs ffmpeg, GIF only Pillow")
+    p.add_argument("--fps", type=float, default=10.0, help="frames per second (default 10)")
+    p.add_argument("--every", type=int, default=1, metavar="K",
+                   help="draw every K-th snapshot (default 1)")
+    p.add_argument("--json", action="store_true", help="print one JSON summary as the last line")
+    p.set_defaults(func=cmd_animate)
+
+    p = sub.add_parser("sweep", help="run a sweep file's cases on Dask; write DIR/summary.nc")
+    p.add_argument("spec", help="sweep TOML file (scenario, command, seeds, set, grid)")
+    _sweep_args(p)
+    p.set_defaults(func=cmd_sweep)
+
+    p = sub.add_parser("capability", help="DP capability plot in drifting ice (bisection)")
+    _scenario_args(p)
+    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument("--directions", type=int, metavar="K",
+                   help="number of drift directions relative to the bow (default 8; quick 4)")
+    p.add_argument("--seeds", type=int, metavar="S", help="ice seeds per point (default 3)")
+    p.add_argument("--failure", metavar="GROUP",
+                   help="thruster failure group (thrusters.failure_groups) for the failed "
+                        "curve (default thrusters.worst_case_failure; 'none': intact only)")
+    p.add_argument("--max-pos-err", type=float, metavar="M",
+                   help="position error limit after settling, m model scale (default 0.1)")
+    p.add_argument("--max-heading-err-deg", type=float, metavar="DEG",
+                   help="heading error limit after settling (default 3)")
+    p.add_argument("--max-saturated-fraction", type=float, metavar="F",
+                   help="largest fraction of time with saturated thrust (default 0.05)")
+    p.add_argument("--settle", type=float, metavar="S", help="settling time [s] (default 30)")
+    p.add_argument("--duration", type=float, metavar="S", help="run length [s] (default 120)")
+    p.add_argument("--speed-max", type=float, metavar="M_S",
+                   help="upper end of the bisection, m/s model scale (default 0.4)")
+    p.add_argument("--iterations", type=int, metavar="N", help="bisection steps (default 5)")
+    p.add_argument("--quick", action="store_true",
+                   help="a short configuration (a few minutes on 2 cores)")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="LocalCluster worker processes (default: one per core; 0: no Dask)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="use an existing Dask scheduler")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=cmd_capability)
 
     p = sub.add_parser("figures", help="execute the notebooks headless (the figure pipeline)")
     p.add_argument("--quick", action="store_true", help="short configurations (as CI runs them)")
