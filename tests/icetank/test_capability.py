@@ -149,6 +149,7 @@ TREND = [
     "ice.floe_size.std=0.1", "drift.eta0_t=[6.0,-5.0,0.0]",
     "thrusters.max_thrust=[2.2, 2.2, 2.2, 4.5, 4.5, 4.5]",
     'thrusters.failure_groups=[{ name = "stern", thrusters = [3, 4, 5] }]',
+    'thrusters.worst_case_failure="stern"',
 ]
 
 
