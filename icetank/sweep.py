@@ -321,7 +321,8 @@ def execute_case(command: str, scenario_toml: str, source: str, overrides: tuple
                  key: str = "") -> dict:
     """Run one case in this process; never raises for a failing run.
 
-    Returns the case record: ``status`` (``complete`` or ``failed``), ``message``,
+    Returns the case record: ``status`` (``complete``, ``failed`` or ``interrupted``),
+    ``message``,
     ``summary`` (the command's summary without its ``out`` entry), ``wall_s``, ``worker`` and
     ``results`` (the bytes of the results file, or None).
     """
@@ -349,7 +350,10 @@ def execute_case(command: str, scenario_toml: str, source: str, overrides: tuple
             raise ValueError(f"unknown command {command!r}: one of {', '.join(COMMANDS)}")
         summary = {k: v for k, v in summary.items() if k not in ("out", "figure")}
         rec["summary"] = _plain_summary(summary)
-        rec["status"] = "complete" if status == "complete" else "failed"
+        # "interrupted": Ctrl-C / SIGTERM reached the run (serial engine, or a worker being
+        # stopped): not a result, and not a failure of the case either
+        rec["status"] = {"complete": "complete", "interrupted": "interrupted"}.get(status,
+                                                                                  "failed")
         rec["message"] = str(summary.get("message", ""))
     except ScenarioError as e:
         rec["message"] = "invalid input: " + "; ".join(e.problems)
@@ -521,6 +525,8 @@ class Engine:
                    file=sys.stderr, disable=not self.progress, dynamic_ncols=True)
 
         def finish(case: Case, rec: dict) -> None:
+            if rec["status"] == "interrupted":  # not a result: the case runs again next time
+                raise KeyboardInterrupt
             rec = self._store(case, rec)
             records[case.key] = rec
             if rec["status"] == "complete":
@@ -555,6 +561,8 @@ class Engine:
                         except Exception as e:  # the worker died, the task was lost ...
                             rec = {"status": "failed", "message": f"{type(e).__name__}: {e}",
                                    "summary": {}, "results": None, "wall_s": float("nan")}
+                        if rec["status"] == "interrupted":  # the worker was stopped
+                            rec["status"] = "failed"
                         finish(c, rec)
             except KeyboardInterrupt:
                 self.interrupted = True

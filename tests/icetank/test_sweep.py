@@ -147,6 +147,37 @@ def test_serial_engine_skips_done_cases_and_records_failures(tmp_path, monkeypat
     assert np.isfinite(ds["rms_pos_err_n"].values[[0, 1, 3], 0]).all()
 
 
+def test_ctrl_c_keeps_the_finished_cases_and_writes_the_summary(tmp_path, monkeypatch):
+    """Ctrl-C during the third of four cases: two are kept, the summary says which ran, and
+    the next call runs only the two that did not finish."""
+    import icetank.openwater as ow
+
+    real = ow.run_openwater
+    calls = []
+
+    def interrupt_third(sc, **kw):
+        calls.append(sc.disturbance.bias_n)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return real(sc, **kw)
+
+    monkeypatch.setattr(ow, "run_openwater", interrupt_third)
+    grid = {"disturbance.bias_n": "[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0], "
+                                  "[3.0, 0.0, 0.0]]"}
+    spec = parse_sweep(_spec_text(scenario=CASE1, command="openwater", seeds="[3]",
+                                  fixed={"run.duration": 2.0}, grid=grid), "<sweep>")
+    res, status = run_sweep(spec, tmp_path, workers=0, progress=False)
+    assert status == "interrupted"
+    assert (res["done"], res["failed"], res["not_run"]) == (2, 0, 2)
+    import xarray as xr
+
+    ds = xr.open_dataset(res["summary"]).load()
+    assert ds["status"].values[:, 0].tolist() == ["complete", "complete", "not_run", "not_run"]
+    monkeypatch.setattr(ow, "run_openwater", real)
+    res2, status2 = run_sweep(spec, tmp_path, workers=0, progress=False)
+    assert status2 == "complete" and (res2["done"], res2["skipped"]) == (2, 2)
+
+
 def test_cli_bad_sweep_exits_2_naming_the_file(tmp_path, capsys):
     p = tmp_path / "s.toml"
     p.write_text(_spec_text(seeds="[1, 1]"))
