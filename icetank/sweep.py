@@ -35,6 +35,7 @@ bit: a case is a pure function of its resolved scenario.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import datetime as _dt
 import difflib
@@ -42,6 +43,7 @@ import hashlib
 import itertools
 import json
 import os
+import signal
 import sys
 import tempfile
 import time
@@ -334,20 +336,7 @@ def execute_case(command: str, scenario_toml: str, source: str, overrides: tuple
     try:
         sc = parse_scenario(scenario_toml, source)
         sc = dataclasses.replace(sc, overrides=tuple(overrides))
-        if command == "tow":
-            from icetank.towing import run_towing
-
-            summary, status = run_towing(sc, out=out, progress=False)
-        elif command == "dp":
-            from icetank.closed_loop import run_dp
-
-            summary, status = run_dp(sc, out=out, progress=False)
-        elif command == "openwater":
-            from icetank.openwater import run_openwater
-
-            summary, status = run_openwater(sc, out=out, progress=False)
-        else:
-            raise ValueError(f"unknown command {command!r}: one of {', '.join(COMMANDS)}")
+        summary, status = _run_command(command, sc, out)
         summary = {k: v for k, v in summary.items() if k not in ("out", "figure")}
         rec["summary"] = _plain_summary(summary)
         # "interrupted": Ctrl-C / SIGTERM reached the run (serial engine, or a worker being
@@ -367,6 +356,58 @@ def execute_case(command: str, scenario_toml: str, source: str, overrides: tuple
         os.rmdir(tmp)
     rec["wall_s"] = time.perf_counter() - t0
     return rec
+
+
+@contextlib.contextmanager
+def _sigint_ignored():
+    try:
+        old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:  # not the main thread: nothing to shield
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+def _run_command(command: str, sc, out: str):
+    """Run one command with xarray's file locks local to this process.
+
+    On a Dask worker xarray would otherwise guard each netCDF write with a lock held by the
+    scheduler (its default when a distributed client is about): a round trip per checkpoint,
+    and a traceback when the cluster closes during a write (Ctrl-C). The results file is
+    private to this case, so a process-local lock is enough.
+    """
+    try:
+        import dask
+
+        local = dask.config.set(scheduler="synchronous")
+    except ImportError:  # pragma: no cover - dask is a dependency
+        local = contextlib.nullcontext()
+    with local:
+        if command == "tow":
+            from icetank.towing import run_towing
+
+            return run_towing(sc, out=out, progress=False)
+        if command == "dp":
+            from icetank.closed_loop import run_dp
+
+            return run_dp(sc, out=out, progress=False)
+        if command == "openwater":
+            from icetank.openwater import run_openwater
+
+            return run_openwater(sc, out=out, progress=False)
+    raise ValueError(f"unknown command {command!r}: one of {', '.join(COMMANDS)}")
+
+
+def _release_taichi() -> None:
+    """On a worker before shutdown: end Taichi's runtime (it saves its kernel cache then, so
+    the next sweep's workers compile less; killed workers would not)."""
+    if "taichi" in sys.modules:
+        import taichi as ti
+
+        ti.reset()
 
 
 def _worker_name() -> str:
@@ -447,13 +488,22 @@ class Engine:
                                          f"the Dask scheduler: {e}"]) from None
             else:
                 n = self.workers or os.cpu_count() or 1
-                self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                             dashboard_address=None)
+                # The worker processes start with SIGINT ignored (inherited), so that Ctrl-C in
+                # the terminal reaches only this process, which cancels the cases and closes
+                # the cluster cleanly (instead of every worker dying with a traceback).
+                with _sigint_ignored():
+                    self._cluster = LocalCluster(n_workers=n, threads_per_worker=1,
+                                                 processes=True, dashboard_address=None)
                 self._client = Client(self._cluster)
         return self._client
 
     def close(self) -> None:
         if self._client is not None:
+            if self._cluster is not None:  # our own workers: let Taichi finish first
+                try:
+                    self._client.run(_release_taichi)
+                except Exception:  # noqa: BLE001 - best effort at shutdown
+                    pass
             self._client.close()
             self._client = None
         if self._cluster is not None:

@@ -251,3 +251,54 @@ def test_dask_sweep_equals_serial_bit_for_bit_skips_and_records_failures(tmp_pat
 def test_engine_rejects_negative_workers(tmp_path):
     with pytest.raises(ScenarioError, match="--workers must be >= 0"):
         Engine(tmp_path, workers=-1)
+
+
+@pytest.mark.slow
+def test_ctrl_c_on_a_local_cluster_cancels_cleanly(tmp_path):
+    """SIGINT to the whole process group (what Ctrl-C in a terminal sends) once the first case
+    has finished: exit status 130, the finished cases kept and listed in summary.nc, the rest
+    cancelled, and no worker process left behind."""
+    import glob
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from .conftest import ROOT
+
+    fixed = {"run.duration": 60.0, "run.snapshot_interval": 0.0}
+    fixed.update({s.split("=")[0]: s.split("=")[1] for s in SMALL_TOW
+                  if not s.startswith("run.snapshot")})
+    spec_path = tmp_path / "sweep.toml"
+    spec_path.write_text(_spec_text(fixed=fixed, seeds="[1, 2]", grid={
+        "ice.thickness": "[0.02, 0.03]", "run.speed": "[0.05, 0.1]"}))
+    out = tmp_path / "out"
+    p = subprocess.Popen([sys.executable, "-m", "icetank.cli", "sweep", str(spec_path),
+                          "--out", str(out), "--workers", "2", "--json", "--no-progress"],
+                         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         start_new_session=True)
+    t0 = time.time()
+    while not glob.glob(str(out / "runs" / "*.json")) and time.time() - t0 < 240:
+        time.sleep(0.2)
+    os.killpg(p.pid, signal.SIGINT)
+    stdout, stderr = p.communicate(timeout=120)
+    assert p.returncode == 130, stderr[-3000:]
+    res = json.loads(stdout.strip().splitlines()[-1])
+    assert res["status"] == "interrupted" and res["done"] >= 1 and res["not_run"] >= 1, res
+    assert res["done"] + res["failed"] + res["not_run"] == 8
+    assert "Traceback" not in stderr, stderr[-3000:]
+    import xarray as xr
+
+    ds = xr.open_dataset(out / "summary.nc").load()
+    st = ds["status"].values.ravel().tolist()
+    assert st.count("complete") == res["done"] and st.count("not_run") == res["not_run"]
+    left = True
+    for _ in range(100):  # the session's processes (workers, nannies) are all gone within 10 s
+        try:
+            os.killpg(p.pid, 0)
+        except ProcessLookupError:
+            left = False
+            break
+        time.sleep(0.1)
+    assert not left
