@@ -43,7 +43,7 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     root = Path(tempfile.mkdtemp(prefix="icetank-bench-sweep-"))
     warm = make_case("tow", str(SCENARIO), ["run.duration=1.0", "run.snapshot_interval=0.0"])
-    serial_s, parallel_s = [], []
+    serial_s, parallel_s, client_cpu = [], [], []
     try:
         t0 = time.perf_counter()
         execute_case(warm.command, warm.scenario_toml, warm.scenario, warm.overrides)
@@ -65,12 +65,14 @@ def main(argv=None) -> int:
                 assert counts["done"] == a.cases, counts
                 eng_r = Engine(root / f"parallel{rep}", progress=False)
                 eng_r._client = client  # the warm cluster
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 _, counts = eng_r.run(cases)
                 parallel_s.append(time.perf_counter() - t0)
+                client_cpu.append(time.process_time() - c0)
                 assert counts["done"] == a.cases, counts
                 print(f"repeat {rep + 1}: serial {serial_s[-1]:.1f} s, {a.workers} workers "
-                      f"{parallel_s[-1]:.1f} s, ratio {serial_s[-1] / parallel_s[-1]:.2f}",
+                      f"{parallel_s[-1]:.1f} s, ratio {serial_s[-1] / parallel_s[-1]:.2f} "
+                      f"(client + scheduler CPU during the parallel run {client_cpu[-1]:.1f} s)",
                       flush=True)
         finally:
             eng.close()
@@ -83,7 +85,8 @@ def main(argv=None) -> int:
           + ", ".join(f"{r:.2f}" for r in ratios) + ")", flush=True)
     if a.json:
         print(json.dumps(dict(cases=a.cases, workers=a.workers, serial_s=serial_s,
-                              parallel_s=parallel_s, ratio_of_medians=ms / mp,
+                              parallel_s=parallel_s, client_cpu_s=client_cpu,
+                              ratio_of_medians=ms / mp,
                               median_ratio=statistics.median(ratios),
                               cold_cluster_s=cold_cluster)))
     return 0

@@ -420,7 +420,9 @@ class Thrusters:
     )
     fail_at: float = spec(0.0, "s", "time of the thruster failure", lo=0.0, hi=1e6)
     failed_group: str = spec("", doc="a failure group (by name) that fails at fail_at too")
-    failure_groups: tuple[FailureGroup, ...] = field(default_factory=tuple)
+    failure_groups: tuple[FailureGroup, ...] = field(default_factory=tuple, metadata=dict(
+        unit="-", doc="named thruster groups that fail together: [{ name = \"bus_a\", "
+        "thrusters = [0, 4], description = \"...\" }, ...]"))
     worst_case_failure: str = spec(
         "", doc="the failure group `icetank capability` uses for its failed curve")
 
