@@ -181,8 +181,10 @@ def parse_sweep(text: str, source: str = "<sweep>", extra_set: list[str] | tuple
                             + " and ".join(repr(str(c)) for c in cands) + ")")
         else:
             scen_path = str(found[0])
-    seeds = data.get("seeds", [1])
-    if not isinstance(seeds, list) or not seeds or not all(
+    seeds = data.get("seeds")  # None: the scenario's own seed, one case per grid point
+    if seeds is None:
+        pass
+    elif not isinstance(seeds, list) or not seeds or not all(
             isinstance(s, int) and not isinstance(s, bool) and 0 <= s < 2**63 for s in seeds):
         bad("seeds", f"value {seeds!r}: expected a non-empty array of integers in "
                      "[0, 9223372036854775807]")
@@ -219,6 +221,9 @@ def parse_sweep(text: str, source: str = "<sweep>", extra_set: list[str] | tuple
             bad(f"set.{k!r}", "expected a scenario key section.key, e.g. 'run.duration'")
     if probs:
         raise ScenarioError(probs)
+    if seeds is None:
+        seeds = [_scenario_value(scen_path, [override_text(k, _freeze(v))
+                                             for k, v in fixed.items()], seed_key, source)]
     spec = SweepSpec(
         path=source if source != "<sweep>" else "", scenario=scen_path, command=command,
         seeds=tuple(int(s) for s in seeds), seed_key=seed_key,
@@ -227,6 +232,18 @@ def parse_sweep(text: str, source: str = "<sweep>", extra_set: list[str] | tuple
     )
     _validate_values(spec)
     return spec
+
+
+def _scenario_value(path: str, overrides: list[str], key: str, source: str):
+    """The value of a dotted scenario key (e.g. ``ice.seed``) in the resolved scenario."""
+    obj = load_scenario(path, overrides)
+    for part in key.split("."):
+        if not hasattr(obj, part):
+            raise ScenarioError([f"{source}: seed_key: {key!r} is not a scenario key"])
+        obj = getattr(obj, part)
+    if isinstance(obj, bool) or not isinstance(obj, int):
+        raise ScenarioError([f"{source}: seed_key: {key!r} is not an integer key"])
+    return obj
 
 
 def _freeze(v):

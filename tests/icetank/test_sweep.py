@@ -67,6 +67,13 @@ def test_spec_scenario_path_relative_to_the_sweep_file(tmp_path):
         parse_sweep(_spec_text(fixed={"ice.thickness": 0.02}), str(tmp_path / "s.toml"))
 
 
+def test_without_seeds_the_scenario_seed_is_the_one_seed():
+    spec = parse_sweep(f'scenario = "{EXP}"\ncommand = "tow"\n[grid]\n"run.speed" = [0.02]\n')
+    assert spec.seeds == (4100,)  # exp4100.toml's ice.seed
+    with pytest.raises(ScenarioError, match="seed_key: 'ice.nope' is not a scenario key"):
+        parse_sweep(f'scenario = "{EXP}"\ncommand = "tow"\nseed_key = "ice.nope"\n')
+
+
 def test_case_key_is_a_hash_of_the_resolved_scenario():
     """Two spellings of the same scenario share a key; any changed value changes it."""
     a = make_case("tow", EXP, ["run.duration=4.0", "ice.seed=2"])
