@@ -9,12 +9,14 @@ from icetank.scenario import ScenarioError, failed_thrusters, load_scenario
 
 from .conftest import DATA
 
-GROUPS = 'thrusters.failure_groups=[{ name = "stern", thrusters = [3, 4, 5] }]'
+# replaces case1.toml's groups (and so its worst-case group, which names one of them)
+GROUPS = ['thrusters.failure_groups=[{ name = "stern", thrusters = [3, 4, 5] }]',
+          'thrusters.worst_case_failure="stern"']
 
 
 def test_failure_keys_are_validated_naming_file_and_key():
     with pytest.raises(ScenarioError) as e:
-        load_scenario(DATA / "case1.toml", ["thrusters.failed=[0, 9]", GROUPS,
+        load_scenario(DATA / "case1.toml", ["thrusters.failed=[0, 9]", *GROUPS,
                                             'thrusters.failed_group="bow"'])
     text = str(e.value)
     assert "case1.toml: thrusters.failed: value [0, 9] must list distinct thruster indices " \
@@ -23,7 +25,7 @@ def test_failure_keys_are_validated_naming_file_and_key():
 
 
 def test_failed_set_is_the_union_of_indices_and_group():
-    sc = load_scenario(DATA / "case1.toml", ["thrusters.failed=[0]", GROUPS,
+    sc = load_scenario(DATA / "case1.toml", ["thrusters.failed=[0]", *GROUPS,
                                              'thrusters.failed_group="stern"'])
     assert failed_thrusters(sc) == (0, 3, 4, 5)
 
@@ -34,7 +36,7 @@ def test_a_load_held_intact_saturates_after_the_stern_fails():
 
     The bound 0.9 on the saturated fraction after the failure leaves room for the first
     period after it (the PID integral was already wound to the bias)."""
-    base = ["run.duration=60.0", "disturbance.bias_n=[120.0, 0.0, 0.0]", GROUPS]
+    base = ["run.duration=60.0", "disturbance.bias_n=[120.0, 0.0, 0.0]", *GROUPS]
     s0, _ = run_openwater(load_scenario(DATA / "case1.toml", base), progress=False, write=False)
     assert s0["saturated_fraction"] == 0.0
     sc = load_scenario(DATA / "case1.toml", base + ['thrusters.failed_group="stern"',
