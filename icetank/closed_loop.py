@@ -181,6 +181,12 @@ class ClosedLoop:
                 status = "failed"
                 message = f"{type(e).__name__} at t = {self.t:.2f} s: {e}"
         bar.close()
+        t_stop = self.t
+        if status == "interrupted":
+            # Ctrl-C can land between the tank's step and its logging: the run stopped at the
+            # last sample it logged, which is what the results file holds
+            t_stop = float(log.time[log.n - 1]) if log.n else 0.0
+            message = f"interrupted by the user at t = {t_stop:.2f} s"
         wall = time.perf_counter() - t_wall0
         rtf = self.t / wall if wall > 0 else float("nan")
         arrays = log.arrays()
@@ -198,7 +204,7 @@ class ClosedLoop:
             summary["message"] = message
         if snap_dt > 0 and status == "complete":
             snaps.add(self.t, self.tank.snapshot())
-        ds = make_dataset(log, sc, status=status, stopped_at=self.t, message=message,
+        ds = make_dataset(log, sc, status=status, stopped_at=t_stop, message=message,
                           snapshots=snaps, summary=summary, mode="dp",
                           control_period_s=self.period, controlling_suite=sc.control.suite,
                           controlling_observer=sc.control.observer,

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import datetime as _dt
 import os
+import signal
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -192,18 +194,45 @@ def make_dataset(log: SignalLog | None, scenario=None, *, status: str = "complet
     return ds
 
 
-def write_netcdf(ds, path: str | Path) -> Path:
-    """Write atomically (temporary file, then rename), compressed."""
+def write_netcdf(ds, path: str | Path, compress: bool = True) -> Path:
+    """Write atomically (temporary file, then rename), compressed unless ``compress=False``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + ".part")
     enc = {}
     for k, v in ds.data_vars.items():
-        if v.dtype.kind in "fiu" and v.size > 1000:
+        if compress and v.dtype.kind in "fiu" and v.size > 1000:
             enc[k] = {"zlib": True, "complevel": 4}
     ds.to_netcdf(tmp, engine="netcdf4", encoding=enc)
     os.replace(tmp, path)
     return path
+
+
+@contextmanager
+def _interrupts_deferred():
+    """Hold Ctrl-C / SIGTERM until the block is done, then raise KeyboardInterrupt.
+
+    A KeyboardInterrupt inside the netCDF library can leave its file (and xarray's lock on it)
+    in use, so that the final write of the interrupted run would hang. Only the main thread
+    receives signals in Python; elsewhere this does nothing.
+    """
+    got = []
+
+    def hold(signum, frame):
+        got.append(signum)
+
+    try:
+        old = {s: signal.signal(s, hold) for s in (signal.SIGINT, signal.SIGTERM)}
+    except ValueError:  # not the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+        if got:
+            raise KeyboardInterrupt
 
 
 class Checkpointer:
@@ -235,7 +264,8 @@ class Checkpointer:
         """At a checkpoint time write ``build()`` (a Dataset); returns whether it wrote."""
         if not self.due(t):
             return False
-        write_netcdf(build(), self.path)
+        with _interrupts_deferred():  # uncompressed: a checkpoint is rewritten soon
+            write_netcdf(build(), self.path, compress=False)
         while self.next <= t + 1e-9:
             self.next += self.interval
         self.count += 1
