@@ -74,6 +74,15 @@ def test_without_seeds_the_scenario_seed_is_the_one_seed():
         parse_sweep(f'scenario = "{EXP}"\ncommand = "tow"\nseed_key = "ice.nope"\n')
 
 
+def test_shipped_example_sweep_is_valid():
+    from icetank.sweep import load_sweep
+
+    p = DATA.parent / "sweeps" / "towing_example.toml"
+    spec = load_sweep(p)
+    assert Path(spec.scenario).resolve() == (DATA / "exp4100.toml").resolve()
+    assert len(make_cases(spec)) == 2 * 2 * 2
+
+
 def test_case_key_is_a_hash_of_the_resolved_scenario():
     """Two spellings of the same scenario share a key; any changed value changes it."""
     a = make_case("tow", EXP, ["run.duration=4.0", "ice.seed=2"])
