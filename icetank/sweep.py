@@ -35,6 +35,7 @@ bit: a case is a pure function of its resolved scenario.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import datetime as _dt
 import difflib
@@ -42,6 +43,7 @@ import hashlib
 import itertools
 import json
 import os
+import signal
 import sys
 import tempfile
 import time
@@ -179,8 +181,10 @@ def parse_sweep(text: str, source: str = "<sweep>", extra_set: list[str] | tuple
                             + " and ".join(repr(str(c)) for c in cands) + ")")
         else:
             scen_path = str(found[0])
-    seeds = data.get("seeds", [1])
-    if not isinstance(seeds, list) or not seeds or not all(
+    seeds = data.get("seeds")  # None: the scenario's own seed, one case per grid point
+    if seeds is None:
+        pass
+    elif not isinstance(seeds, list) or not seeds or not all(
             isinstance(s, int) and not isinstance(s, bool) and 0 <= s < 2**63 for s in seeds):
         bad("seeds", f"value {seeds!r}: expected a non-empty array of integers in "
                      "[0, 9223372036854775807]")
@@ -217,6 +221,9 @@ def parse_sweep(text: str, source: str = "<sweep>", extra_set: list[str] | tuple
             bad(f"set.{k!r}", "expected a scenario key section.key, e.g. 'run.duration'")
     if probs:
         raise ScenarioError(probs)
+    if seeds is None:
+        seeds = [_scenario_value(scen_path, [override_text(k, _freeze(v))
+                                             for k, v in fixed.items()], seed_key, source)]
     spec = SweepSpec(
         path=source if source != "<sweep>" else "", scenario=scen_path, command=command,
         seeds=tuple(int(s) for s in seeds), seed_key=seed_key,
@@ -225,6 +232,18 @@ def parse_sweep(text: str, source: str = "<sweep>", extra_set: list[str] | tuple
     )
     _validate_values(spec)
     return spec
+
+
+def _scenario_value(path: str, overrides: list[str], key: str, source: str):
+    """The value of a dotted scenario key (e.g. ``ice.seed``) in the resolved scenario."""
+    obj = load_scenario(path, overrides)
+    for part in key.split("."):
+        if not hasattr(obj, part):
+            raise ScenarioError([f"{source}: seed_key: {key!r} is not a scenario key"])
+        obj = getattr(obj, part)
+    if isinstance(obj, bool) or not isinstance(obj, int):
+        raise ScenarioError([f"{source}: seed_key: {key!r} is not an integer key"])
+    return obj
 
 
 def _freeze(v):
@@ -321,7 +340,8 @@ def execute_case(command: str, scenario_toml: str, source: str, overrides: tuple
                  key: str = "") -> dict:
     """Run one case in this process; never raises for a failing run.
 
-    Returns the case record: ``status`` (``complete`` or ``failed``), ``message``,
+    Returns the case record: ``status`` (``complete``, ``failed`` or ``interrupted``),
+    ``message``,
     ``summary`` (the command's summary without its ``out`` entry), ``wall_s``, ``worker`` and
     ``results`` (the bytes of the results file, or None).
     """
@@ -333,23 +353,13 @@ def execute_case(command: str, scenario_toml: str, source: str, overrides: tuple
     try:
         sc = parse_scenario(scenario_toml, source)
         sc = dataclasses.replace(sc, overrides=tuple(overrides))
-        if command == "tow":
-            from icetank.towing import run_towing
-
-            summary, status = run_towing(sc, out=out, progress=False)
-        elif command == "dp":
-            from icetank.closed_loop import run_dp
-
-            summary, status = run_dp(sc, out=out, progress=False)
-        elif command == "openwater":
-            from icetank.openwater import run_openwater
-
-            summary, status = run_openwater(sc, out=out, progress=False)
-        else:
-            raise ValueError(f"unknown command {command!r}: one of {', '.join(COMMANDS)}")
+        summary, status = _run_command(command, sc, out)
         summary = {k: v for k, v in summary.items() if k not in ("out", "figure")}
         rec["summary"] = _plain_summary(summary)
-        rec["status"] = "complete" if status == "complete" else "failed"
+        # "interrupted": Ctrl-C / SIGTERM reached the run (serial engine, or a worker being
+        # stopped): not a result, and not a failure of the case either
+        rec["status"] = {"complete": "complete", "interrupted": "interrupted"}.get(status,
+                                                                                  "failed")
         rec["message"] = str(summary.get("message", ""))
     except ScenarioError as e:
         rec["message"] = "invalid input: " + "; ".join(e.problems)
@@ -363,6 +373,58 @@ def execute_case(command: str, scenario_toml: str, source: str, overrides: tuple
         os.rmdir(tmp)
     rec["wall_s"] = time.perf_counter() - t0
     return rec
+
+
+@contextlib.contextmanager
+def _sigint_ignored():
+    try:
+        old = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:  # not the main thread: nothing to shield
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, old)
+
+
+def _run_command(command: str, sc, out: str):
+    """Run one command with xarray's file locks local to this process.
+
+    On a Dask worker xarray would otherwise guard each netCDF write with a lock held by the
+    scheduler (its default when a distributed client is about): a round trip per checkpoint,
+    and a traceback when the cluster closes during a write (Ctrl-C). The results file is
+    private to this case, so a process-local lock is enough.
+    """
+    try:
+        import dask
+
+        local = dask.config.set(scheduler="synchronous")
+    except ImportError:  # pragma: no cover - dask is a dependency
+        local = contextlib.nullcontext()
+    with local:
+        if command == "tow":
+            from icetank.towing import run_towing
+
+            return run_towing(sc, out=out, progress=False)
+        if command == "dp":
+            from icetank.closed_loop import run_dp
+
+            return run_dp(sc, out=out, progress=False)
+        if command == "openwater":
+            from icetank.openwater import run_openwater
+
+            return run_openwater(sc, out=out, progress=False)
+    raise ValueError(f"unknown command {command!r}: one of {', '.join(COMMANDS)}")
+
+
+def _release_taichi() -> None:
+    """On a worker before shutdown: end Taichi's runtime (it saves its kernel cache then, so
+    the next sweep's workers compile less; killed workers would not)."""
+    if "taichi" in sys.modules:
+        import taichi as ti
+
+        ti.reset()
 
 
 def _worker_name() -> str:
@@ -443,13 +505,22 @@ class Engine:
                                          f"the Dask scheduler: {e}"]) from None
             else:
                 n = self.workers or os.cpu_count() or 1
-                self._cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                             dashboard_address=None)
+                # The worker processes start with SIGINT ignored (inherited), so that Ctrl-C in
+                # the terminal reaches only this process, which cancels the cases and closes
+                # the cluster cleanly (instead of every worker dying with a traceback).
+                with _sigint_ignored():
+                    self._cluster = LocalCluster(n_workers=n, threads_per_worker=1,
+                                                 processes=True, dashboard_address=None)
                 self._client = Client(self._cluster)
         return self._client
 
     def close(self) -> None:
         if self._client is not None:
+            if self._cluster is not None:  # our own workers: let Taichi finish first
+                try:
+                    self._client.run(_release_taichi)
+                except Exception:  # noqa: BLE001 - best effort at shutdown
+                    pass
             self._client.close()
             self._client = None
         if self._cluster is not None:
@@ -521,6 +592,8 @@ class Engine:
                    file=sys.stderr, disable=not self.progress, dynamic_ncols=True)
 
         def finish(case: Case, rec: dict) -> None:
+            if rec["status"] == "interrupted":  # not a result: the case runs again next time
+                raise KeyboardInterrupt
             rec = self._store(case, rec)
             records[case.key] = rec
             if rec["status"] == "complete":
@@ -555,6 +628,8 @@ class Engine:
                         except Exception as e:  # the worker died, the task was lost ...
                             rec = {"status": "failed", "message": f"{type(e).__name__}: {e}",
                                    "summary": {}, "results": None, "wall_s": float("nan")}
+                        if rec["status"] == "interrupted":  # the worker was stopped
+                            rec["status"] = "failed"
                         finish(c, rec)
             except KeyboardInterrupt:
                 self.interrupted = True

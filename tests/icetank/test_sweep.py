@@ -67,6 +67,22 @@ def test_spec_scenario_path_relative_to_the_sweep_file(tmp_path):
         parse_sweep(_spec_text(fixed={"ice.thickness": 0.02}), str(tmp_path / "s.toml"))
 
 
+def test_without_seeds_the_scenario_seed_is_the_one_seed():
+    spec = parse_sweep(f'scenario = "{EXP}"\ncommand = "tow"\n[grid]\n"run.speed" = [0.02]\n')
+    assert spec.seeds == (4100,)  # exp4100.toml's ice.seed
+    with pytest.raises(ScenarioError, match="seed_key: 'ice.nope' is not a scenario key"):
+        parse_sweep(f'scenario = "{EXP}"\ncommand = "tow"\nseed_key = "ice.nope"\n')
+
+
+def test_shipped_example_sweep_is_valid():
+    from icetank.sweep import load_sweep
+
+    p = DATA.parent / "sweeps" / "towing_example.toml"
+    spec = load_sweep(p)
+    assert Path(spec.scenario).resolve() == (DATA / "exp4100.toml").resolve()
+    assert len(make_cases(spec)) == 2 * 2 * 2
+
+
 def test_case_key_is_a_hash_of_the_resolved_scenario():
     """Two spellings of the same scenario share a key; any changed value changes it."""
     a = make_case("tow", EXP, ["run.duration=4.0", "ice.seed=2"])
@@ -147,6 +163,37 @@ def test_serial_engine_skips_done_cases_and_records_failures(tmp_path, monkeypat
     assert np.isfinite(ds["rms_pos_err_n"].values[[0, 1, 3], 0]).all()
 
 
+def test_ctrl_c_keeps_the_finished_cases_and_writes_the_summary(tmp_path, monkeypatch):
+    """Ctrl-C during the third of four cases: two are kept, the summary says which ran, and
+    the next call runs only the two that did not finish."""
+    import icetank.openwater as ow
+
+    real = ow.run_openwater
+    calls = []
+
+    def interrupt_third(sc, **kw):
+        calls.append(sc.disturbance.bias_n)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return real(sc, **kw)
+
+    monkeypatch.setattr(ow, "run_openwater", interrupt_third)
+    grid = {"disturbance.bias_n": "[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0], "
+                                  "[3.0, 0.0, 0.0]]"}
+    spec = parse_sweep(_spec_text(scenario=CASE1, command="openwater", seeds="[3]",
+                                  fixed={"run.duration": 2.0}, grid=grid), "<sweep>")
+    res, status = run_sweep(spec, tmp_path, workers=0, progress=False)
+    assert status == "interrupted"
+    assert (res["done"], res["failed"], res["not_run"]) == (2, 0, 2)
+    import xarray as xr
+
+    ds = xr.open_dataset(res["summary"]).load()
+    assert ds["status"].values[:, 0].tolist() == ["complete", "complete", "not_run", "not_run"]
+    monkeypatch.setattr(ow, "run_openwater", real)
+    res2, status2 = run_sweep(spec, tmp_path, workers=0, progress=False)
+    assert status2 == "complete" and (res2["done"], res2["skipped"]) == (2, 2)
+
+
 def test_cli_bad_sweep_exits_2_naming_the_file(tmp_path, capsys):
     p = tmp_path / "s.toml"
     p.write_text(_spec_text(seeds="[1, 1]"))
@@ -220,3 +267,54 @@ def test_dask_sweep_equals_serial_bit_for_bit_skips_and_records_failures(tmp_pat
 def test_engine_rejects_negative_workers(tmp_path):
     with pytest.raises(ScenarioError, match="--workers must be >= 0"):
         Engine(tmp_path, workers=-1)
+
+
+@pytest.mark.slow
+def test_ctrl_c_on_a_local_cluster_cancels_cleanly(tmp_path):
+    """SIGINT to the whole process group (what Ctrl-C in a terminal sends) once the first case
+    has finished: exit status 130, the finished cases kept and listed in summary.nc, the rest
+    cancelled, and no worker process left behind."""
+    import glob
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from .conftest import ROOT
+
+    fixed = {"run.duration": 60.0, "run.snapshot_interval": 0.0}
+    fixed.update({s.split("=")[0]: s.split("=")[1] for s in SMALL_TOW
+                  if not s.startswith("run.snapshot")})
+    spec_path = tmp_path / "sweep.toml"
+    spec_path.write_text(_spec_text(fixed=fixed, seeds="[1, 2]", grid={
+        "ice.thickness": "[0.02, 0.03]", "run.speed": "[0.05, 0.1]"}))
+    out = tmp_path / "out"
+    p = subprocess.Popen([sys.executable, "-m", "icetank.cli", "sweep", str(spec_path),
+                          "--out", str(out), "--workers", "2", "--json", "--no-progress"],
+                         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                         start_new_session=True)
+    t0 = time.time()
+    while not glob.glob(str(out / "runs" / "*.json")) and time.time() - t0 < 240:
+        time.sleep(0.2)
+    os.killpg(p.pid, signal.SIGINT)
+    stdout, stderr = p.communicate(timeout=120)
+    assert p.returncode == 130, stderr[-3000:]
+    res = json.loads(stdout.strip().splitlines()[-1])
+    assert res["status"] == "interrupted" and res["done"] >= 1 and res["not_run"] >= 1, res
+    assert res["done"] + res["failed"] + res["not_run"] == 8
+    assert "Traceback" not in stderr, stderr[-3000:]
+    import xarray as xr
+
+    ds = xr.open_dataset(out / "summary.nc").load()
+    st = ds["status"].values.ravel().tolist()
+    assert st.count("complete") == res["done"] and st.count("not_run") == res["not_run"]
+    left = True
+    for _ in range(100):  # the session's processes (workers, nannies) are all gone within 10 s
+        try:
+            os.killpg(p.pid, 0)
+        except ProcessLookupError:
+            left = False
+            break
+        time.sleep(0.1)
+    assert not left
