@@ -36,7 +36,10 @@ def test_a_load_held_intact_saturates_after_the_stern_fails():
 
     The bound 0.9 on the saturated fraction after the failure leaves room for the first
     period after it (the PID integral was already wound to the bias)."""
-    base = ["run.duration=60.0", "disturbance.bias_n=[120.0, 0.0, 0.0]", *GROUPS]
+    # rate limits off: a rate-limited period also reports a shortfall ("saturated"), and
+    # this test is about the thrust the remaining thrusters have, not how fast they get there
+    base = ["run.duration=60.0", "disturbance.bias_n=[120.0, 0.0, 0.0]", *GROUPS,
+            "thrusters.thrust_ramp_time=0.0", "thrusters.azimuth_rate_limit_deg=0.0"]
     s0, _ = run_openwater(load_scenario(DATA / "case1.toml", base), progress=False, write=False)
     assert s0["saturated_fraction"] == 0.0
     sc = load_scenario(DATA / "case1.toml", base + ['thrusters.failed_group="stern"',
