@@ -23,7 +23,11 @@ def _plt():
 
 
 def draw_snapshot(ax, ds, index: int = -1, **kw):
-    """Draw one ice-field snapshot of a results file on ``ax`` (tank frame, model scale)."""
+    """Draw one ice-field snapshot of a results file on ``ax`` (tank frame, model scale).
+
+    Floes are shaded by how far the hull has pushed them into the third dimension: the larger
+    of ``-heave / HEAVE_SCALE_M`` and ``tilt / TILT_SCALE_RAD`` (white: level at the surface;
+    dark blue: a thickness down or 30 deg tilted)."""
     from matplotlib.collections import PolyCollection
 
     if "floe_position_t" not in ds:
@@ -39,8 +43,22 @@ def draw_snapshot(ax, ds, index: int = -1, **kw):
     polys = [np.column_stack([xs[i, : nv[i]], ys[i, : nv[i]]]) for i in range(n)]
     pc = PolyCollection(polys, facecolor=kw.get("facecolor", "#dbe9f6"),
                         edgecolor=kw.get("edgecolor", "#7a9cc6"), linewidths=0.3)
+    if "floe_heave" in ds and "facecolor" not in kw:
+        # the third dimension: floes pushed down (heave < 0) or tilted are shaded darker
+        heave = np.nan_to_num(ds["floe_heave"].values[index, :n].astype(float))
+        tilt = np.hypot(np.nan_to_num(ds["floe_roll"].values[index, :n].astype(float)),
+                        np.nan_to_num(ds["floe_pitch"].values[index, :n].astype(float)))
+        depth = np.clip(np.maximum(-heave / HEAVE_SCALE_M, tilt / TILT_SCALE_RAD), 0.0, 1.0)
+        light = np.array([0.859, 0.914, 0.965])  # #dbe9f6
+        dark = np.array([0.12, 0.25, 0.52])
+        pc.set_facecolor(light[None] * (1.0 - depth[:, None]) + dark[None] * depth[:, None])
     ax.add_collection(pc)
     return pc
+
+
+#: m and rad at which a floe is drawn darkest (pushed a thickness down, or tilted 30 deg)
+HEAVE_SCALE_M = 0.03
+TILT_SCALE_RAD = 0.52
 
 
 def plot_dp_run(ds, path: str | Path | None = None, lam: float = LAMBDA, title: str = ""):

@@ -71,6 +71,16 @@ from .layout import (
 
 
 @ti.func
+def safe_inv(k):
+    """1 / k, or 0 for a direction no body can move in (floes locked to the plane:
+    ``solver.vertical = false``)."""
+    r = 0.0
+    if k > 0.0:
+        r = 1.0 / k
+    return r
+
+
+@ti.func
 def contact_frame(rec):
     n = ti.Vector([rec[NX], rec[NY], rec[NZ]])
     ra = ti.Vector([rec[RAX], rec[RAY], rec[RAZ]])
@@ -91,9 +101,9 @@ def solve_contact(m: ti.template(), s: ti.template(), a, k, first, rd, wr):
     t1, t2 = tangent_basis(n)
     role = ti.cast(rec[FR], ti.i32)
     if first:
-        rec[KN] = 1.0 / (body_eff_mass(m, s, a, ra, n) + body_eff_mass(m, s, b, rb, n))
-        rec[KT] = 1.0 / (body_eff_mass(m, s, a, fa, t1) + body_eff_mass(m, s, b, fb, t1))
-        rec[KT2] = 1.0 / (body_eff_mass(m, s, a, fa, t2) + body_eff_mass(m, s, b, fb, t2))
+        rec[KN] = safe_inv(body_eff_mass(m, s, a, ra, n) + body_eff_mass(m, s, b, rb, n))
+        rec[KT] = safe_inv(body_eff_mass(m, s, a, fa, t1) + body_eff_mass(m, s, b, fb, t1))
+        rec[KT2] = safe_inv(body_eff_mass(m, s, a, fa, t2) + body_eff_mass(m, s, b, fb, t2))
     va, wa, vpa, wpa = body_velocity(m, s, a, rd)
     vb, wb, vpb, wpb = body_velocity(m, s, b, rd)
     dv = point_velocity(va, wa, ra) - point_velocity(vb, wb, rb)

@@ -311,3 +311,67 @@ def test_no_energy_gain_in_a_closed_tank():
     assert max(es) <= e0 * 1.01
     assert es[-1] < e0  # the contacts dissipate
     tank.close()
+
+
+# ---- the planar limit, and the hull volume ----------------------------------------------------
+def _packed_tow(hull, vertical=True, seconds=2.0, speed=0.3):
+    from taichi_ice.bench import remove_overlapping_floes
+    from taichi_ice.field import FloeSizeDistribution, generate_ice_field
+
+    f = generate_ice_field(14.0, 5.0, 0.8, H, FloeSizeDistribution("uniform", 0.4, 0.04, 0.2,
+                                                                   0.6), 3)
+    eta = np.array([3.8, -2.5, 0.0])
+    f = remove_overlapping_floes(f, hull.vertices_b + eta[:2], margin=0.01)
+    tank = IceTank(f, hull, tank=TankParams(14.0, 5.0), ice=IceParams(flexural_strength=1e12),
+                   solver=SolverParams(vertical=vertical))
+    tank.reset_vessel(eta, [speed, 0.0, 0.0], mode="towing")
+    res = [tank.advance(0.5) for _ in range(int(round(seconds / 0.5)))]
+    snap = tank.snapshot()
+    tank.close()
+    return res, snap
+
+
+def test_planar_limit_wall_sided_hull_is_the_planar_solver():
+    """With a wall-sided hull and level floes nothing ever leaves the plane: heave, tilt and
+    the vertical load stay exactly zero (the top and bottom corner contacts of a floe on a
+    vertical face carry equal impulses, whose tilting moments cancel in the fixed-point sums),
+    and the load is that of the solver locked to the plane (``solver.vertical = false``). The
+    two are not bit-identical: the free floe's tilt mobility enters the contacts' effective
+    masses, so 10 Jacobi passes share the impulses differently in a chaotic packed field; the
+    mean surge load agrees within PLANAR_RTOL."""
+    from taichi_ice.hull import drillship_hull
+
+    #: measured 3.5 % on this 2 s tow; a chaotic granular run is not reproducible closer when
+    #: the iteration changes
+    PLANAR_RTOL = 0.15
+    hull = drillship_hull(stem_angle_deg=90.0, frame_angle_deg=0.0)
+    assert np.abs(hull.edge_normal_3d[:, 2]).max() < 1e-15  # cos(90 deg) round-off
+    r3, s3 = _packed_tow(hull, vertical=True)
+    r2, s2 = _packed_tow(hull, vertical=False)
+    x3 = np.mean([r.tau_ice_b[0] for r in r3])
+    x2 = np.mean([r.tau_ice_b[0] for r in r2])
+    assert x2 < -1.0  # the hull did push ice
+    assert x3 == pytest.approx(x2, rel=PLANAR_RTOL)
+    assert np.all(s3["heave"] == 0.0) and np.all(s3["roll"] == 0.0) and np.all(s3["pitch"] == 0.0)
+    # no vertical force; the horizontal ice load acts at the floes' mid-plane, Z_EQ below the
+    # waterline (the reference point's height): roll M_x = -Z_EQ Y, pitch M_y = Z_EQ X
+    for r in r3:
+        F = np.abs(r.tau_ice_b).max() + 1e-12
+        assert abs(r.vertical_load_b[0]) < 1e-9 * F
+        assert r.vertical_load_b[1] == pytest.approx(-Z_EQ * r.tau_ice_b[1], abs=1e-9 * F)
+        assert r.vertical_load_b[2] == pytest.approx(Z_EQ * r.tau_ice_b[0], abs=1e-9 * F)
+
+
+def test_flared_hull_pushes_ice_down_without_entering_the_hull():
+    """The flared drillship towed fast through packed ice: floes are pushed down (an upward
+    vertical load on the hull, floes below their draught), and none penetrates the hull volume
+    by more than HULL_PEN_TOL."""
+    from taichi_ice.hull import drillship_hull
+
+    #: m: the split impulse leaves up to the slop (0.5 mm) and removes 20 % of the rest per
+    #: step; at 0.3 m/s the hull advances 3 mm per step into a floe: 5 mm bounds it
+    HULL_PEN_TOL = 5e-3
+    res, snap = _packed_tow(drillship_hull(), seconds=3.0)
+    assert max(r.max_hull_penetration for r in res) < HULL_PEN_TOL
+    assert np.mean([r.vertical_load_b[0] for r in res]) > 0.0
+    assert snap["heave"].min() < -5e-3  # some floe was pushed 5 mm or more down
