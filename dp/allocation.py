@@ -73,7 +73,10 @@ class AllocationResult:
     azimuth: np.ndarray  #: (6,) azimuth angles, rad in (-pi, pi]
     tau_achieved: np.ndarray  #: (3,) T u after saturation, N, N, N m in {b}
     at_limit: np.ndarray  #: (6,) bool, thruster at its maximum
-    saturated: bool  #: the commanded tau could not be produced exactly
+    saturated: bool  #: the commanded tau is beyond the (available) thrusters' magnitudes
+    #: the rate limits kept this period's command from reaching the allocated one (a
+    #: transient shortfall: the thrusters get there, given time; not counted as saturation)
+    rate_limited: bool = False
 
 
 class _AllocatorBase:
@@ -174,8 +177,13 @@ class _AllocatorBase:
             k = np.minimum(self.f_max / np.maximum(f, 1e-300), 1.0)
             u = u * np.repeat(k, 2)
             f = np.minimum(f, self.f_max)
+        scale = max(1.0, float(np.abs(tau).max()))
+        saturated = bool(np.abs(self.T @ u - tau).max() > 1e-7 * scale)
+        rate_limited = False
         if dt is not None and dt > 0.0 and self.has_rate_limits:
+            u_alloc = u
             u, f, alpha_lim = self._limit_rates(u, dt)
+            rate_limited = bool(np.abs(self.T @ (u - u_alloc)).max() > 1e-7 * scale)
             if not self._avail.all():  # a failed thruster stops at once, whatever its rate
                 u = u * np.repeat(self._avail, 2)
                 f = np.where(self._avail, f, 0.0)
@@ -188,8 +196,6 @@ class _AllocatorBase:
         self._alpha = alpha
         self._f_prev = f.copy()
         tau_a = self.T @ u
-        scale = max(1.0, float(np.abs(tau).max()))
-        saturated = bool(np.abs(tau_a - tau).max() > 1e-7 * scale)
         return AllocationResult(
             u=u,
             thrust=f,
@@ -197,6 +203,7 @@ class _AllocatorBase:
             tau_achieved=tau_a,
             at_limit=f >= self._f_lim,
             saturated=saturated,
+            rate_limited=rate_limited,
         )
 
     def _magnitudes(self, u: np.ndarray) -> np.ndarray:

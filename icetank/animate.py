@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from icetank.plotting import snapshot_colors, snapshot_polygons
 from icetank.scenario import ScenarioError
 
 __all__ = ["animate_results", "frame_indices", "ffmpeg_available"]
@@ -77,18 +78,6 @@ def _tank(ds):
         return float(d["tank"]["length"]), float(d["tank"]["width"])
     except Exception:
         return None, None
-
-
-def _floe_polygons(ds, k: int) -> list[np.ndarray]:
-    n = int(ds["snapshot_floe_count"].values[k])
-    pos = ds["floe_position_t"].values[k, :n].astype(float)
-    ang = ds["floe_angle"].values[k, :n].astype(float)
-    nv = ds["floe_n_vertices"].values[k, :n].astype(int)
-    vl = ds["floe_vertices_local"].values[k, :n].astype(float)
-    c, s = np.cos(ang)[:, None], np.sin(ang)[:, None]
-    xs = pos[:, None, 0] + c * vl[..., 0] - s * vl[..., 1]
-    ys = pos[:, None, 1] + s * vl[..., 0] + c * vl[..., 1]
-    return [np.column_stack([xs[i, : nv[i]], ys[i, : nv[i]]]) for i in range(n)]
 
 
 def animate_results(results, out: str | Path, fps: float = 10.0, every: int = 1,
@@ -173,7 +162,10 @@ def animate_results(results, out: str | Path, fps: float = 10.0, every: int = 1,
     axis_len = 1.0  # m: the drawn length of the {n} axes
 
     def draw(k):
-        floes.set_verts(_floe_polygons(ds, k))
+        floes.set_verts(snapshot_polygons(ds, k))
+        colors = snapshot_colors(ds, k)  # floes pushed down or tilted drawn darker
+        if colors is not None:
+            floes.set_facecolor(colors)
         i = sample(snap_t[k])
         text = f"{ds.attrs.get('scenario_name', '')}  t = {snap_t[k]:7.2f} s"
         if i is not None and eta_t is not None:

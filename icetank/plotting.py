@@ -22,16 +22,8 @@ def _plt():
     return plt
 
 
-def draw_snapshot(ax, ds, index: int = -1, **kw):
-    """Draw one ice-field snapshot of a results file on ``ax`` (tank frame, model scale).
-
-    Floes are shaded by how far the hull has pushed them into the third dimension: the larger
-    of ``-heave / HEAVE_SCALE_M`` and ``tilt / TILT_SCALE_RAD`` (white: level at the surface;
-    dark blue: a thickness down or 30 deg tilted)."""
-    from matplotlib.collections import PolyCollection
-
-    if "floe_position_t" not in ds:
-        return None
+def snapshot_polygons(ds, index: int = -1) -> list[np.ndarray]:
+    """The floes of snapshot ``index`` of a results file as polygons in {t} (m)."""
     n = int(ds["snapshot_floe_count"].values[index])
     pos = ds["floe_position_t"].values[index, :n].astype(float)
     ang = ds["floe_angle"].values[index, :n].astype(float)
@@ -40,18 +32,38 @@ def draw_snapshot(ax, ds, index: int = -1, **kw):
     c, s = np.cos(ang)[:, None], np.sin(ang)[:, None]
     xs = pos[:, None, 0] + c * vl[..., 0] - s * vl[..., 1]
     ys = pos[:, None, 1] + s * vl[..., 0] + c * vl[..., 1]
-    polys = [np.column_stack([xs[i, : nv[i]], ys[i, : nv[i]]]) for i in range(n)]
-    pc = PolyCollection(polys, facecolor=kw.get("facecolor", "#dbe9f6"),
+    return [np.column_stack([xs[i, : nv[i]], ys[i, : nv[i]]]) for i in range(n)]
+
+
+def snapshot_colors(ds, index: int = -1) -> np.ndarray | None:
+    """RGB face colours (n, 3) of the floes of a snapshot, shaded by how far the hull pushed
+    them into the third dimension: the larger of ``-heave / HEAVE_SCALE_M`` and
+    ``tilt / TILT_SCALE_RAD`` (white: level at the surface; dark blue: a thickness down or
+    30 deg tilted). None for a results file without heave (older files)."""
+    if "floe_heave" not in ds:
+        return None
+    n = int(ds["snapshot_floe_count"].values[index])
+    heave = np.nan_to_num(ds["floe_heave"].values[index, :n].astype(float))
+    tilt = np.hypot(np.nan_to_num(ds["floe_roll"].values[index, :n].astype(float)),
+                    np.nan_to_num(ds["floe_pitch"].values[index, :n].astype(float)))
+    depth = np.clip(np.maximum(-heave / HEAVE_SCALE_M, tilt / TILT_SCALE_RAD), 0.0, 1.0)
+    light = np.array([0.859, 0.914, 0.965])  # #dbe9f6
+    dark = np.array([0.12, 0.25, 0.52])
+    return light[None] * (1.0 - depth[:, None]) + dark[None] * depth[:, None]
+
+
+def draw_snapshot(ax, ds, index: int = -1, **kw):
+    """Draw one ice-field snapshot of a results file on ``ax`` (tank frame, model scale),
+    floes shaded by :func:`snapshot_colors` unless ``facecolor`` is given."""
+    from matplotlib.collections import PolyCollection
+
+    if "floe_position_t" not in ds:
+        return None
+    pc = PolyCollection(snapshot_polygons(ds, index), facecolor=kw.get("facecolor", "#dbe9f6"),
                         edgecolor=kw.get("edgecolor", "#7a9cc6"), linewidths=0.3)
-    if "floe_heave" in ds and "facecolor" not in kw:
-        # the third dimension: floes pushed down (heave < 0) or tilted are shaded darker
-        heave = np.nan_to_num(ds["floe_heave"].values[index, :n].astype(float))
-        tilt = np.hypot(np.nan_to_num(ds["floe_roll"].values[index, :n].astype(float)),
-                        np.nan_to_num(ds["floe_pitch"].values[index, :n].astype(float)))
-        depth = np.clip(np.maximum(-heave / HEAVE_SCALE_M, tilt / TILT_SCALE_RAD), 0.0, 1.0)
-        light = np.array([0.859, 0.914, 0.965])  # #dbe9f6
-        dark = np.array([0.12, 0.25, 0.52])
-        pc.set_facecolor(light[None] * (1.0 - depth[:, None]) + dark[None] * depth[:, None])
+    colors = None if "facecolor" in kw else snapshot_colors(ds, index)
+    if colors is not None:
+        pc.set_facecolor(colors)
     ax.add_collection(pc)
     return pc
 

@@ -48,10 +48,14 @@ def test_allocator_commands_respect_the_rate_limits(cls):
     assert np.all(d_f <= tp.thrust_rate_limit * DT + EPS)
     assert np.all(np.array([r.thrust for r in res]) <= tp.max_thrust + EPS)
     # the limits bind: the unlimited allocation jumps further, and the limited one reports
-    # that it did not produce tau
+    # that it did not produce tau (rate-limited, not saturated: 60 N is within the thrusters'
+    # magnitudes, as the unlimited allocation shows)
     d_az_free, _ = _rates(ref)
     assert d_az_free.max() > 3 * np.radians(RATE_DEG) * DT
-    assert any(r.saturated for r in res)
+    assert any(r.rate_limited for r in res)
+    assert not any(r.saturated for r in ref)
+    for r, q in zip(res, ref):
+        assert r.rate_limited == (np.abs(r.tau_achieved - q.tau_achieved).max() > 1e-6)
     # what it reports is what it commands
     for r in res:
         np.testing.assert_allclose(r.tau_achieved, alloc.T @ r.u, atol=1e-12)
@@ -69,7 +73,7 @@ def test_reachable_commands_are_unchanged():
         tau = tau0 + np.array([0.5, -0.3, 0.2]) * np.sin(0.2 * k * DT)
         a, b = alloc.allocate(tau, DT), free.allocate(tau)
         np.testing.assert_allclose(a.u, b.u, atol=1e-12)
-        assert not a.saturated
+        assert not a.saturated and not a.rate_limited
     # without dt (the allocation unit tests) nothing is limited
     np.testing.assert_allclose(alloc.allocate(-tau0).u, free.allocate(-tau0).u, atol=1e-12)
 

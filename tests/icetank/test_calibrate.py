@@ -139,9 +139,13 @@ def test_identifiability_through_the_cli(tmp_path):
              "ice.floe_size.std=0.1", "run.start_x=5.0", "run.snapshot_interval=0.0",
              "run.duration=20.0", "ice.clear_zone=0.02"]
     sc = load_scenario(EXP4100, small)
-    # two oblique tows (170 deg: all three components load), one at a lower concentration
-    spec = [TowingRow("B", 0.047, 170.0, (0, 0, 0)),
-            TowingRow("C", 0.03, 170.0, (0, 0, 0), concentration=0.6)]
+    # two oblique tows (170 deg: all three components load), one at a lower concentration; at
+    # 0.07-0.1 m/s (2 m of towing in 20 s) the floes' water drag, which the coefficient scales,
+    # is a clear part of the load (0.4 -> 0.8: +16 to +20 % on every component, both seeds);
+    # at 0.047 m/s the 20 s load is mostly the momentum given to the floes and the seeds'
+    # scatter (+-15 %) hides the coefficient
+    spec = [TowingRow("B", 0.1, 170.0, (0, 0, 0)),
+            TowingRow("C", 0.07, 170.0, (0, 0, 0), concentration=0.6)]
     seeds = [4100, 4101]
     rows = synthesize_rows(sc, spec, seeds, {"water.linear_form_drag": 0.8}, scheduler="serial")
     csv = write_towing_csv(tmp_path / "made.csv", rows, comment="model-made at 0.8")
