@@ -631,11 +631,14 @@ def hull_contacts(m: ti.template(), s: ti.template(), a, ca):
                 Q0 = ti.Vector([wj[0], wj[1], 0.0])
                 nn = u.cross(vv)
                 ln = nn.norm()
-                if ln > 1.0e-9 * u.norm() * vv.norm():
+                # out of the hull at that corner: the sum of its two faces' 3-D normals
+                o = s.hn3w[j] + s.hn3w[(j + KHn - 1) % KHn]
+                on = ln * o.norm()
+                # skip an edge nearly parallel to the corner line, or one whose normal is
+                # nearly tangent to both faces (its orientation would be ill-defined)
+                if ln > 1.0e-9 * u.norm() * vv.norm() and ti.abs(nn.dot(o)) > 0.1 * on:
                     nn = nn / ln
-                    # orient out of the hull at that corner
-                    o = s.wn[H, j] + s.wn[H, (j + KHn - 1) % KHn]
-                    if nn[0] * o[0] + nn[1] * o[1] < 0.0:
+                    if nn.dot(o) < 0.0:
                         nn = -nn
                     # closest points of the segment P0 + s u and the line Q0 + t vv
                     w0 = P0 - Q0
