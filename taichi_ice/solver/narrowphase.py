@@ -659,7 +659,9 @@ def hull_contacts(m: ti.template(), s: ti.template(), a, ca):
                             if phi <= margin:
                                 hit = 1
                                 n = nn
-                                sep = d
+                                # the floe point is inside the hull by no more than -phi
+                                # (exact for a convex solid): never report a deeper overlap
+                                sep = ti.max(d, phi)
                                 pc = 0.5 * (pf + ph)
             else:
                 # a bottom corner of the hull against the floe's top face
@@ -672,9 +674,11 @@ def hull_contacts(m: ti.template(), s: ti.template(), a, ca):
                     zt = mid_height(m, s, a, bc) + 0.5 * h
                     d = -D - zt
                     if -h <= d <= margin:
+                        # the floe's top under the corner is inside the hull by <= -phi
+                        phi, _kf = hull_distance(m, s, ti.Vector([bc[0], bc[1], zt]))
                         hit = 1
-                        sep = d
-                        pc = ti.Vector([bc[0], bc[1], -D - 0.5 * d])
+                        sep = ti.max(d, phi)
+                        pc = ti.Vector([bc[0], bc[1], -D - 0.5 * sep])
             if hit == 1:
                 write_contact(m, s, a, H, n, pc, sep, 0.0, 1, mu_s, mu_d,
                               ((H + 2) * 2048 + q) * 2, 1, pc)
