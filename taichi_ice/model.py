@@ -125,8 +125,6 @@ class Model:
         self.hull_n3 = ti.Vector.field(3, float, shape=kh)
         #: corner descent: the hull's corner line at waterline vertex k is w_k + z cd_k ({b})
         self.hull_cd = ti.Vector.field(2, float, shape=kh)
-        #: 1 for sharp corners (turning angle > 15 deg), tested against the floes' faces
-        self.hull_corner = ti.field(ti.i32, shape=kh)
         self.prm = ti.field(float, shape=K.N_PRM)
         self.gi = ti.field(ti.i32, shape=K.N_GI)
         self.ncells_f = ti.field(ti.i32, shape=())

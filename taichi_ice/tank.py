@@ -47,19 +47,16 @@ SERIAL_CHUNK = 100
 #: m, rad, m/s, rad/s: an untouched floe this close to vertical rest is put back at rest
 #: exactly (see :mod:`taichi_ice.solver.hydro`, "Vertical sleep")
 VERTICAL_SLEEP_TOL = 1.0e-7
-#: a hull waterline corner turning by more than this is tested against the floes' faces
-SHARP_CORNER_DEG = 15.0
 
 
 def hull_corners(vertices_b: np.ndarray, normal_3d: np.ndarray):
-    """Descent directions and sharp-corner flags of the hull's corner lines ({b}).
+    """Descent directions of the hull's corner lines ({b}).
 
     The faces ``k - 1`` and ``k`` meet at waterline vertex ``w_k``; below the waterline their
     intersection line is ``w_k + z cd_k`` (z < 0), with ``cd_k`` solving
     ``m_j . cd = tan(zeta_j)`` for both faces (``m_j`` the outward horizontal normal,
     ``zeta_j`` the slope from the vertical: a face is ``m . (p - w) = tan(zeta) z``).
-    A corner is sharp when its faces' horizontal normals turn by more than
-    :data:`SHARP_CORNER_DEG`.
+    The narrow phase tests every corner line against the floes' edges (edge-edge contacts).
     """
     hv = np.asarray(vertices_b, dtype=np.float64)
     n3 = np.asarray(normal_3d, dtype=np.float64)
@@ -67,16 +64,13 @@ def hull_corners(vertices_b: np.ndarray, normal_3d: np.ndarray):
     mh = n3[:, :2] / np.hypot(n3[:, 0], n3[:, 1])[:, None]
     tz = -n3[:, 2] / np.hypot(n3[:, 0], n3[:, 1])  # tan(zeta)
     cd = np.zeros((kh, 2))
-    corner = np.zeros(kh, dtype=np.int32)
     for k in range(kh):
         j = (k - 1) % kh
         A = np.array([mh[j], mh[k]])
         det = np.linalg.det(A)
         if abs(det) > 1e-9:
             cd[k] = np.linalg.solve(A, np.array([tz[j], tz[k]]))
-        turn = math.degrees(math.acos(max(-1.0, min(1.0, float(mh[j] @ mh[k])))))
-        corner[k] = 1 if turn > SHARP_CORNER_DEG else 0
-    return cd, corner
+    return cd
 
 
 @dataclass
@@ -298,13 +292,9 @@ class IceTank:
         m.hull_v.from_numpy(hvp)
         m.hull_n.from_numpy(hnp)
         m.hull_n3.from_numpy(hn3p)
-        cd, corner = hull_corners(hv, hn3)
         cdp = np.zeros((kh_cap, 2))
-        cdp[:kh] = cd
-        cop = np.zeros(kh_cap, dtype=np.int32)
-        cop[:kh] = corner
+        cdp[:kh] = hull_corners(hv, hn3)
         m.hull_cd.from_numpy(cdp)
-        m.hull_corner.from_numpy(cop)
         prm = np.zeros(K.N_PRM)
         fr = self.friction
         prm[K.DT] = S.dt
