@@ -32,13 +32,16 @@ def find_peer_script() -> Path | None:
     return None
 
 
-def run_peer(n_floes: int, seconds: float) -> dict:
-    """Run the pymunk peer on the same scene; its figures parsed from its output line."""
+def run_peer(n_floes: int, seconds: float, stir: float = 0.0) -> dict:
+    """Run the pymunk peer on the same scene, stirred the same way (``stir`` m/s: every
+    floe's velocity components normal with that standard deviation, yaw rate with standard
+    deviation ``stir / radius``); its figures parsed from its output line."""
     script = find_peer_script()
     if script is None:
         return {"error": "peer script not found (set ICETANK_PEER_SCRIPT)"}
     code = (f"import runpy, sys; sys.argv=['peer', '{n_floes}']; "
-            f"m = runpy.run_path({str(script)!r}); m['main']({n_floes}, {seconds})")
+            f"m = runpy.run_path({str(script)!r}); "
+            f"m['main']({int(n_floes)}, {float(seconds)!r}, stir={float(stir)!r})")
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     if p.returncode != 0:
         return {"error": p.stderr.strip().splitlines()[-1] if p.stderr else "peer failed"}
@@ -71,7 +74,7 @@ def run_bench_cli(args) -> dict:
     out["phase_ms_per_step"] = prof["phase_ms_per_step"]
     out["profiled_realtime_factor"] = prof["realtime_factor"]
     if args.peer:
-        peer = run_peer(args.floes, args.seconds)
+        peer = run_peer(args.floes, args.seconds, args.stir)
         out["peer_pymunk"] = peer
         if "realtime_factor" in peer and peer["realtime_factor"] > 0:
             out["ratio_to_peer"] = out["realtime_factor"] / peer["realtime_factor"]
@@ -95,8 +98,9 @@ def format_bench(out: dict) -> str:
     if "peer_pymunk" in out:
         p = out["peer_pymunk"]
         if "realtime_factor" in p:
+            pst = f", stirred at {p['stir']:g} m/s" if p.get("stir") else ""
             lines.append(f"peer pymunk: realtime_factor={p['realtime_factor']:.3f} "
-                         f"floes={int(p.get('floes', 0))}; ratio icetank/pymunk = "
+                         f"floes={int(p.get('floes', 0))}{pst}; ratio icetank/pymunk = "
                          f"{out.get('ratio_to_peer', float('nan')):.2f}")
         else:
             lines.append(f"peer pymunk: {p.get('error')}")

@@ -131,6 +131,17 @@ class Model:
 
 
 @ti.data_oriented
+def _slot_major(kind, rows: int, slots: int):
+    """A ``(rows, slots)`` field indexed ``f[a, k]`` but stored slot-major: slot ``k`` of
+    every floe is contiguous, so the first contacts (or pairs) of neighbouring floes share
+    cache lines and pages. A floe uses only a few of its slots, so a row-major layout
+    would put every floe's records one row stride (kilobytes) apart. ``kind`` is a scalar
+    dtype or the length of a float vector."""
+    f = ti.field(kind) if not isinstance(kind, int) else ti.Vector.field(kind, float)
+    ti.root.dense(ti.j, int(slots)).dense(ti.i, int(rows)).place(f)
+    return f
+
+
 class State:
     """Dynamic data of one ice tank: poses, velocities, contacts, impulses, grid, diagnostics.
 
@@ -162,30 +173,33 @@ class State:
         self.wh0 = ti.Vector.field(2, float, shape=NB)
         #: bending load (N, < 0 down), averaged over solver.breaking_load_time
         self.fbend = ti.field(float, shape=NB)
+        #: predicted twist and mobilities of each floe, one vector per body (layout.BVX ..)
+        self.bk = ti.Vector.field(K.NBK, float, shape=NB)
         self.P = ti.field(ti.i64, shape=(2, NB, K.N_P))
         bm = max(model.max_vertices, model.hull_v.shape[0])
         self.wv = ti.Vector.field(2, float, shape=(NB, bm))  # world vertices (this step)
         self.wn = ti.Vector.field(2, float, shape=(NB, bm))  # world edge normals
         self.ninc = ti.field(ti.i32, shape=NB)
         self.cn = ti.field(ti.i32, shape=C)
-        self.pl = ti.field(ti.i32, shape=(C, int(max_pairs)))  # neighbour lists (b > a)
+        self.pl = _slot_major(ti.i32, C, max_pairs)  # neighbour lists (b > a)
         self.pn = ti.field(ti.i32, shape=C)
-        self.pe = ti.field(ti.i32, shape=(C, int(max_pairs)))  # cached separating axis
+        self.pe = _slot_major(ti.i32, C, max_pairs)  # cached separating axis
         #: per neighbour pair, at its last evaluation: [separation, dacc_a + dacc_b,
         #: racc_a + racc_b, centre distance] (the motion-bound skip, see kernels)
-        self.ps = ti.Vector.field(4, float, shape=(C, int(max_pairs)))
+        self.ps = _slot_major(4, C, max_pairs)
         #: per body, since the last neighbour-list build: sum of |dx| + radius |dpsi| over the
         #: steps (dacc, m) and sum of |dpsi| (racc, rad)
         self.dacc = ti.field(float, shape=NB)
         self.racc = ti.field(float, shape=NB)
         self.x_ref = ti.Vector.field(2, float, shape=NB)
         self.dispmax = ti.field(float, shape=())
-        self.cb = ti.field(ti.i32, shape=(C, int(max_contacts)))
-        self.cf = ti.Vector.field(K.NCF, float, shape=(C, int(max_contacts)))
-        self.ck = ti.field(ti.i32, shape=(C, int(max_contacts)))  # feature keys
+        self.cb = _slot_major(ti.i32, C, max_contacts)
+        self.cf = _slot_major(K.NCF, C, max_contacts)
+        self.ci = _slot_major(K.NCI, C, max_contacts)  # the impulses of each contact
+        self.ck = _slot_major(ti.i32, C, max_contacts)  # feature keys
         self.pcn = ti.field(ti.i32, shape=C)  # previous step's contacts (warm start)
-        self.pk = ti.field(ti.i32, shape=(C, int(max_contacts)))
-        self.pw = ti.Vector.field(4, float, shape=(C, int(max_contacts)))
+        self.pk = _slot_major(ti.i32, C, max_contacts)
+        self.pw = _slot_major(4, C, max_contacts)
         self.cell_count = ti.field(ti.i32, shape=model.ncells)
         self.cell_start = ti.field(ti.i32, shape=model.ncells)
         self.row_total = ti.field(ti.i32, shape=model.ncy)

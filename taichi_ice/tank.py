@@ -552,12 +552,14 @@ class IceTank:
         cn = self.s.cn.to_numpy()[:n]
         cb = self.s.cb.to_numpy()[:n]
         cf = self.s.cf.to_numpy()[:n]
+        ci = self.s.ci.to_numpy()[:n]
         kk = np.arange(cb.shape[1])[None, :] < cn[:, None]
         a = np.nonzero(kk)[0]
         rec = cf[kk]
+        imp = ci[kk]
         return dict(a=a, b=cb[kk], normal=rec[:, [K.NX, K.NY, K.NZ]],
                     point=rec[:, [K.PX, K.PY, K.PZ]], separation=rec[:, K.SEP],
-                    impulse_n=rec[:, K.LN], impulse_t=rec[:, [K.LT, K.LT2]],
+                    impulse_n=imp[:, K.LN], impulse_t=imp[:, [K.LT, K.LT2]],
                     cap=rec[:, K.CAP])
 
     # ------------------------------------------------------------------ stepping

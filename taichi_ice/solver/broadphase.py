@@ -1,7 +1,8 @@
 """Phase: predict and broad phase (uniform grid, counting sort + two-level prefix sum).
 
 Reads: poses and velocities, ``s.f_ext, s.t_ext``, ``s.ninc`` of the last step.
-Writes: cleared impulse totals ``s.P``, the predicted velocities (through
+Writes: cleared impulse totals ``s.P``, the predicted velocities and the body blocks ``s.bk``
+(through
 :mod:`.hydro`: water drag, hydrostatics and vertical damping), the projected world vertices
 of moving floes, and on a rebuild step the grid (``s.floe_cell, s.cell_count, s.cell_start,
 s.row_total, s.sorted_id, s.sorted_xyr``) and the motion sums ``s.dacc, s.racc``.
@@ -71,6 +72,12 @@ def phase_predict_and_count(m: ti.template(), s: ti.template(), serial: ti.templ
         else:
             s.vz0[a] = s.vz[a]
             s.wh0[a] = s.wh[a]
+        vf = ti.cast(m.gi[VERTICAL], float)  # 0: locked to the plane
+        im = m.inv_m[a]
+        vz0 = s.vz0[a]
+        wh0 = s.wh0[a]
+        s.bk[a] = ti.Vector([v[0], v[1], vz0, wh0[0], wh0[1], w, im, im * vf, m.inv_i[a],
+                             m.inv_ih[a] * vf])
         if s.still[a] == 0 or m.gi[SKIP_STILL] == 0:
             floe_world(m, s, a)
         if s.si[N_REBUILD] == 1:

@@ -1,8 +1,9 @@
 """Phase: contact solve (velocity level, nonsmooth, Jacobi with mass splitting), in 3-D.
 
-Reads: the contact records ``s.cf, s.cb`` (narrow phase), the predicted velocities and the
-impulse totals of the read buffer of ``s.P``. Writes: the accumulated impulses in the records
-and the increments into the write buffer of ``s.P``.
+Reads: the contact records ``s.cf, s.cb`` (narrow phase), the body blocks ``s.bk`` (predicted
+velocities and mobilities) and the impulse totals of the read buffer of ``s.P``. Writes: the
+contact impulses ``s.ci`` (accumulated and last-pass increments), the effective masses into
+``s.cf`` (first pass) and the increments into the write buffer of ``s.P``.
 
 The physics of one contact (:func:`solve_contact`)
 --------------------------------------------------
@@ -94,16 +95,24 @@ def contact_frame(rec):
 def solve_contact(m: ti.template(), s: ti.template(), a, k, first, rd, wr):
     """One Jacobi update of contact ``k`` of floe ``a`` (module docstring). The increments
     of this pass and of the previous one are added to buffer ``wr`` (fixed point);
-    velocities are read from buffer ``rd``."""
+    velocities are read from buffer ``rd``. The record ``s.cf`` is read (its effective
+    masses written in the first pass only); the impulses ``s.ci`` are rewritten."""
     b = s.cb[a, k]
     rec = s.cf[a, k]
+    imp = s.ci[a, k]
     n, ra, rb, fa, fb = contact_frame(rec)
     t1, t2 = tangent_basis(n)
     role = ti.cast(rec[FR], ti.i32)
+    kn = rec[KN]
+    kt = rec[KT]
+    kt2 = rec[KT2]
     if first:
-        rec[KN] = safe_inv(body_eff_mass(m, s, a, ra, n) + body_eff_mass(m, s, b, rb, n))
-        rec[KT] = safe_inv(body_eff_mass(m, s, a, fa, t1) + body_eff_mass(m, s, b, fb, t1))
-        rec[KT2] = safe_inv(body_eff_mass(m, s, a, fa, t2) + body_eff_mass(m, s, b, fb, t2))
+        kn = safe_inv(body_eff_mass(m, s, a, ra, n) + body_eff_mass(m, s, b, rb, n))
+        kt = safe_inv(body_eff_mass(m, s, a, fa, t1) + body_eff_mass(m, s, b, fb, t1))
+        kt2 = safe_inv(body_eff_mass(m, s, a, fa, t2) + body_eff_mass(m, s, b, fb, t2))
+        s.cf[a, k][KN] = kn
+        s.cf[a, k][KT] = kt
+        s.cf[a, k][KT2] = kt2
     va, wa, vpa, wpa = body_velocity(m, s, a, rd)
     vb, wb, vpb, wpb = body_velocity(m, s, b, rd)
     dv = point_velocity(va, wa, ra) - point_velocity(vb, wb, rb)
@@ -111,22 +120,22 @@ def solve_contact(m: ti.template(), s: ti.template(), a, k, first, rd, wr):
     dt = m.prm[DT]
     # normal
     vn = n.dot(dv)
-    ln_old = rec[LN]
-    ln = ti.min(ti.max(ln_old - (vn - rec[TGT]) * rec[KN], 0.0), rec[CAP])
+    ln_old = imp[LN]
+    ln = ti.min(ti.max(ln_old - (vn - rec[TGT]) * kn, 0.0), rec[CAP])
     dln = ln - ln_old
     # friction cone (patch rows for manifolds)
-    lt_old = rec[LT]
-    lt2_old = rec[LT2]
+    lt_old = imp[LT]
+    lt2_old = imp[LT2]
     lt = lt_old
     lt2 = lt2_old
     if role > 0:
         dvf = point_velocity(va, wa, fa) - point_velocity(vb, wb, fb)
         lnt = ln
         if role == 2:
-            lnt += s.cf[a, k + 1][LN]
+            lnt += s.ci[a, k + 1][LN]
         lim = rec[MUS] * lnt
-        lt = lt_old - t1.dot(dvf) * rec[KT]
-        lt2 = lt2_old - t2.dot(dvf) * rec[KT2]
+        lt = lt_old - t1.dot(dvf) * kt
+        lt2 = lt2_old - t2.dot(dvf) * kt2
         tl = ti.sqrt(lt * lt + lt2 * lt2)
         if tl > lim:
             sc = 0.0
@@ -138,23 +147,15 @@ def solve_contact(m: ti.template(), s: ti.template(), a, k, first, rd, wr):
     dlt2 = lt2 - lt2_old
     # split impulse (position correction on pseudo-velocities)
     tgt_p = m.prm[BETA] * ti.max(-rec[SEP] - m.prm[SLOP], 0.0) / dt
-    lp_old = rec[LP]
-    lp = ti.max(lp_old - (n.dot(dvp) - tgt_p) * rec[KN], 0.0)
+    lp_old = imp[LP]
+    lp = ti.max(lp_old - (n.dot(dvp) - tgt_p) * kn, 0.0)
     dlp = lp - lp_old
     # total increment to add to the write buffer: this pass + previous pass
-    en = dln + rec[DN]
-    et = dlt + rec[DTG]
-    et2 = dlt2 + rec[DTG2]
-    ep = dlp + rec[DP]
-    rec[LN] = ln
-    rec[LT] = lt
-    rec[LT2] = lt2
-    rec[LP] = lp
-    rec[DN] = dln
-    rec[DTG] = dlt
-    rec[DTG2] = dlt2
-    rec[DP] = dlp
-    s.cf[a, k] = rec
+    en = dln + imp[DN]
+    et = dlt + imp[DTG]
+    et2 = dlt2 + imp[DTG2]
+    ep = dlp + imp[DP]
+    s.ci[a, k] = ti.Vector([ln, lt, lt2, lp, dln, dlt, dlt2, dlp])
     if en != 0.0 or et != 0.0 or et2 != 0.0 or ep != 0.0:
         Jn = en * n
         Jt = et * t1 + et2 * t2

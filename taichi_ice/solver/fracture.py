@@ -1,6 +1,6 @@
 """Phase: breaking (the in-kernel half: the bending load on each floe and the flags).
 
-Reads: the solved contact records of a floe (``s.cf, s.cb``), ``m.break_cap``.
+Reads: the solved contact records of a floe (``s.cf, s.ci, s.cb``), ``m.break_cap``.
 Writes: ``s.fbend`` (the floe's bending load, N, averaged over ``BREAK_TAU``), the flags
 ``s.flag_id, s.flag_f, s.si[N_FLAG]`` for the host, which splits the floe
 (:mod:`taichi_ice.breaking`, on the host).
@@ -54,11 +54,12 @@ def hull_side_vertical_force(s: ti.template(), a, dt):
         if s.cb[a, k] == H:
             rec = s.cf[a, k]
             if rec[NZ] > -0.999:
+                imp = s.ci[a, k]
                 n = ti.Vector([rec[NX], rec[NY], rec[NZ]])
                 _t1, t2 = tangent_basis(n)
-                fz += (rec[LN] * n[2] + rec[LT2] * t2[2]) / dt
-                if rec[LN] > best:
-                    best = rec[LN]
+                fz += (imp[LN] * n[2] + imp[LT2] * t2[2]) / dt
+                if imp[LN] > best:
+                    best = imp[LN]
                     kb = k
     return fz, kb
 

@@ -2,7 +2,8 @@
 poses, the pseudo-velocities moving the poses only), friction states, diagnostics and the
 breaking check.
 
-Reads: the impulse totals ``s.P[buf]``, the contact records, the predicted velocities.
+Reads: the impulse totals ``s.P[buf]``, the contact records and impulses (``s.cf, s.ci``),
+the predicted velocities.
 Writes: ``s.v, s.w, s.vz, s.wh`` and ``s.x, s.psi, s.z, s.th``; ``s.still``; the motion sums
 ``s.dacc, s.racc`` and ``s.dispmax``; the warm-start memory ``s.pcn, s.pk, s.pw``; the
 diagnostics (``s.sd``, crushing and NaN counters); the under-hull area ``s.uacc``; and,
@@ -111,6 +112,7 @@ def phase_integrate(m: ti.template(), s: ti.template(), buf, serial: ti.template
             under = 0
             for k in range(s.cn[a]):
                 rec = s.cf[a, k]
+                imp = s.ci[a, k]
                 s.pk[a, k] = s.ck[a, k]
                 bb = s.cb[a, k]
                 vb, wb, vpb, wpb = body_velocity(m, s, bb, buf)
@@ -127,16 +129,16 @@ def phase_integrate(m: ti.template(), s: ti.template(), buf, serial: ti.template
                 sliding = 0.0
                 role = ti.cast(rec[FR], ti.i32)
                 if role > 0:
-                    lnt = rec[LN]
+                    lnt = imp[LN]
                     if role == 2:
-                        lnt += s.cf[a, k + 1][LN]
-                    tl = ti.sqrt(rec[LT] * rec[LT] + rec[LT2] * rec[LT2])
+                        lnt += s.ci[a, k + 1][LN]
+                    tl = ti.sqrt(imp[LT] * imp[LT] + imp[LT2] * imp[LT2])
                     saturated = tl >= 0.999 * rec[MUS] * lnt
                     if saturated and ti.sqrt(vt1 * vt1 + vt2 * vt2) > SLIDE_EPS:
                         sliding = 1.0
-                s.pw[a, k] = ti.Vector([rec[LN], rec[LT], rec[LT2], sliding])
+                s.pw[a, k] = ti.Vector([imp[LN], imp[LT], imp[LT2], sliding])
                 if rec[CAP] > 0.0:
-                    ratio = rec[LN] / rec[CAP]
+                    ratio = imp[LN] / rec[CAP]
                     ti.atomic_max(s.sd[MAX_CRUSH], ratio)
                     if ratio >= 1.0 - 1e-9:
                         ti.atomic_add(s.si[N_CRUSH], 1)

@@ -69,10 +69,25 @@ N_REP = R_KE + 1
 PX_, PY_, LZ_, QX_, QY_, QZ_, PZ_, LX_, LY_, QPZ_, QLX_, QLY_ = range(12)
 N_P = 12
 # ---- contact record (s.cf[a, k] vector) ----------------------------------------------------
-NX, NY, NZ, RAX, RAY, RAZ, RBX, RBY, RBZ = range(9)
-SEP, LN, LT, LT2, LP, KN, KT, KT2, TGT, DN, DTG, DTG2, DP = range(9, 22)
-MUS, MUD, CAP, VZ, PX, PY, PZ, FR, FAX, FAY, FAZ, FBX, FBY, FBZ = range(22, 36)
-NCF = 36
+#: what the solve reads (slots 0 .. 22; it writes only KN, KT, KT2, in its first pass): the
+#: 3-D normal, the offsets of the point and of the patch-friction point from each body's
+#: origin, separation, target normal velocity, crushing cap, friction coefficient, patch
+#: role and the three effective masses; then the 3-D point (diagnostics and breaking)
+NX, NY, NZ, RAX, RAY, RAZ, RBX, RBY, RBZ, FAX, FAY, FAZ, FBX, FBY, FBZ = range(15)
+SEP, TGT, CAP, MUS, FR, KN, KT, KT2 = range(15, 23)
+PX, PY, PZ = range(23, 26)
+NCF = 26
+# ---- contact impulses (s.ci[a, k] vector: the part of a contact the solve rewrites) ------
+#: accumulated normal, two friction and the pseudo impulses, then their last-pass increments
+LN, LT, LT2, LP, DN, DTG, DTG2, DP = range(8)
+NCI = 8
+# ---- body block (s.bk[b] vector, written by the prediction every step) --------------------
+#: predicted velocity (vx, vy, vz) and angular rate (wx, wy, wz) of a floe before the contact
+#: impulses, then its mobilities: 1/m in the plane, 1/m vertically, 1/I_z, 1/I_h about the
+#: horizontal axes (the vertical ones 0 when the floes are locked to the plane). One vector
+#: per body, so the solve reads a body in one or two cache lines instead of one per field.
+BVX, BVY, BVZ, BWX, BWY, BWZ, BIM, BIMZ, BII, BIH = range(10)
+NBK = 10
 #: contact kinds (s.ck feature keys are per kind; ``s.cb`` holds the other body)
 # ---- flag record (s.flag_f[q] vector) ------------------------------------------------------
 FL_PX, FL_PY, FL_NX, FL_NY, FL_FZ = 0, 1, 2, 3, 4
@@ -156,21 +171,19 @@ def body_velocity(m: ti.template(), s: ti.template(), b, buf):
             vp = ti.Vector([vph[0], vph[1], 0.0])
             wp = ti.Vector([0.0, 0.0, s.hull_invI[None] * Lp])
         else:
-            im = m.inv_m[b]
-            ii = m.inv_i[b]
-            ih = m.inv_ih[b]
-            imz = im * ti.cast(m.gi[VERTICAL], float)  # 0: locked to the plane
-            ih = ih * ti.cast(m.gi[VERTICAL], float)
+            bk = s.bk[b]
+            im = bk[BIM]
+            imz = bk[BIMZ]
+            ii = bk[BII]
+            ih = bk[BIH]
             Pz = ti.cast(s.P[buf, b, PZ_], float) * INV_FIX
             Lx = ti.cast(s.P[buf, b, LX_], float) * INV_FIX
             Ly = ti.cast(s.P[buf, b, LY_], float) * INV_FIX
             Qz = ti.cast(s.P[buf, b, QPZ_], float) * INV_FIX
             Qx = ti.cast(s.P[buf, b, QLX_], float) * INV_FIX
             Qy = ti.cast(s.P[buf, b, QLY_], float) * INV_FIX
-            v = ti.Vector([s.v0[b][0] + im * P[0], s.v0[b][1] + im * P[1],
-                           s.vz0[b] + imz * Pz])
-            w = ti.Vector([s.wh0[b][0] + ih * Lx, s.wh0[b][1] + ih * Ly,
-                           s.w0[b] + ii * L])
+            v = ti.Vector([bk[BVX] + im * P[0], bk[BVY] + im * P[1], bk[BVZ] + imz * Pz])
+            w = ti.Vector([bk[BWX] + ih * Lx, bk[BWY] + ih * Ly, bk[BWZ] + ii * L])
             vp = ti.Vector([im * Pp[0], im * Pp[1], imz * Qz])
             wp = ti.Vector([ih * Qx, ih * Qy, ii * Lp])
     return v, w, vp, wp
@@ -194,10 +207,9 @@ def body_eff_mass(m: ti.template(), s: ti.template(), b, r, n):
             nh = ti.Vector([n[0], n[1]])
             k = (nh.dot(s.hull_invM[None] @ nh) + rn[2] * rn[2] * s.hull_invI[None]) * cnt
         else:
-            vf = ti.cast(m.gi[VERTICAL], float)  # 0: locked to the plane
-            k = (m.inv_m[b] * (n[0] * n[0] + n[1] * n[1] + vf * n[2] * n[2])
-                 + (rn[0] * rn[0] + rn[1] * rn[1]) * m.inv_ih[b] * vf
-                 + rn[2] * rn[2] * m.inv_i[b]) * cnt
+            bk = s.bk[b]
+            k = (bk[BIM] * (n[0] * n[0] + n[1] * n[1]) + bk[BIMZ] * n[2] * n[2]
+                 + (rn[0] * rn[0] + rn[1] * rn[1]) * bk[BIH] + rn[2] * rn[2] * bk[BII]) * cnt
     return k
 
 

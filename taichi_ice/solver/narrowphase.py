@@ -53,10 +53,7 @@ import taichi as ti
 from .layout import (
     BIG,
     CAP,
-    DN,
     DT,
-    DTG,
-    DTG2,
     FAX,
     FAY,
     FAZ,
@@ -68,14 +65,10 @@ from .layout import (
     HULL_D,
     HULL_R,
     KH,
-    LN,
-    LT,
-    LT2,
     MARGIN,
     MAX_HULL_PEN,
     MAX_PEN,
     MOTION_SAFETY,
-    MUD,
     MUD_II,
     MUD_IV,
     MUD_IW,
@@ -113,7 +106,6 @@ from .layout import (
     TANK_W,
     TGT,
     THICK,
-    VZ,
     Z_EQ,
     add_impulse,
     body_origin,
@@ -385,9 +377,7 @@ def write_contact(m: ti.template(), s: ti.template(), a, b, n, p, sep, length, n
         rec[SEP] = sep
         rec[TGT] = tgt
         rec[MUS] = mus
-        rec[MUD] = mud
         rec[CAP] = cap
-        rec[VZ] = n[2]
         rec[PX] = p[0]
         rec[PY] = p[1]
         rec[PZ] = p[2]
@@ -407,7 +397,7 @@ def write_contact(m: ti.template(), s: ti.template(), a, b, n, p, sep, length, n
             if s.pk[a, kk] == key:
                 w2 = s.pw[a, kk]
                 if w2[3] > 0.5:
-                    rec[MUS] = rec[MUD]
+                    rec[MUS] = mud
                 wn = ti.min(w2[0], cap)
                 if role > 0:
                     lim = 2.0 * rec[MUS] * wn
@@ -418,13 +408,8 @@ def write_contact(m: ti.template(), s: ti.template(), a, b, n, p, sep, length, n
                     wt = w2[1] * sc
                     wt2 = w2[2] * sc
         s.ck[a, k] = key
-        rec[LN] = wn
-        rec[LT] = wt
-        rec[LT2] = wt2
-        rec[DN] = wn
-        rec[DTG] = wt
-        rec[DTG2] = wt2
         s.cf[a, k] = rec
+        s.ci[a, k] = ti.Vector([wn, wt, wt2, 0.0, wn, wt, wt2, 0.0])
         if wn != 0.0 or wt != 0.0 or wt2 != 0.0:
             t1, t2 = tangent_basis(n)
             Jn = wn * n

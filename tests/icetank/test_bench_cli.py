@@ -47,3 +47,19 @@ def test_sweep_times_the_standard_scene(capsys):
         assert r["execution"] == "cpu-serial"
         assert np.isfinite(r["ns_per_floe_step"]) and r["ns_per_floe_step"] > 0
         print(f"bench figure: {r['floes']} floes, {r['ns_per_floe_step']:.0f} ns per floe-step")
+
+
+def test_peer_is_stirred_like_our_scene(tmp_path, monkeypatch):
+    """``--peer`` hands the floe count, the duration and ``--stir`` to the peer script, so a
+    moving-field ratio compares like with like. A stand-in peer (same ``main`` signature as
+    ``shared/bench/peer_pymunk.py``) reports back the arguments it got."""
+    from icetank.bench import run_peer
+
+    fake = tmp_path / "peer.py"
+    fake.write_text(
+        "def main(N_target=4000, T=5.0, dt=0.01, stir=0.0):\n"
+        "    print(f'pymunk floes={N_target} sim_s={T} stir={stir} realtime_factor=1.5')\n")
+    monkeypatch.setenv("ICETANK_PEER_SCRIPT", str(fake))
+    out = run_peer(1234, 0.7, 0.05)
+    assert out == {"floes": 1234.0, "sim_s": 0.7, "stir": 0.05, "realtime_factor": 1.5}
+    assert run_peer(1234, 0.7)["stir"] == 0.0
