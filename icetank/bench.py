@@ -125,9 +125,12 @@ def run_sweep_cli(args, sizes: list[int]) -> dict:
                          realtime_factor=statistics.median(r["realtime_factor"] for r in runs),
                          ns_per_floe_step=statistics.median(r["ns_per_floe_step"]
                                                             for r in runs),
+                         contacts_per_floe=statistics.median(r["contacts_per_floe"]
+                                                             for r in runs),
                          execution=runs[0]["execution"], runs=len(runs)))
     c = [r["ns_per_floe_step"] for r in rows]
-    return dict(sweep=rows, spread=max(c) / min(c), dt=args.dt, iterations=args.iterations,
+    return dict(sweep=rows, spread=max(c) / min(c), growth=c[-1] / c[0], dt=args.dt,
+                iterations=args.iterations,
                 precision=precision, execution=rows[0]["execution"], stir=args.stir)
 
 
@@ -138,6 +141,9 @@ def format_sweep(out: dict) -> str:
              "each):"]
     for r in out["sweep"]:
         lines.append(f"  floes={r['floes']:7d} realtime_factor={r['realtime_factor']:8.3f} "
-                     f"ns_per_floe_step={r['ns_per_floe_step']:6.0f}")
-    lines.append(f"spread (max/min ns per floe-step) = {out['spread']:.2f}")
+                     f"ns_per_floe_step={r['ns_per_floe_step']:6.0f} "
+                     f"contacts_per_floe={r['contacts_per_floe']:.2f}")
+    lines.append(f"spread (max/min ns per floe-step) = {out['spread']:.2f}; growth from "
+                 f"{out['sweep'][0]['floes']} to {out['sweep'][-1]['floes']} floes = "
+                 f"{out['growth']:.2f}x")
     return "\n".join(lines)

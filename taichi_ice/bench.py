@@ -74,6 +74,7 @@ def run_bench(n_floes: int, seconds: float = 5.0, dt: float = 0.01, arch: str = 
     Returns
     -------
     dict with realtime_factor, floes, dt, steps, wall_s, floe_steps_per_s, ns_per_floe_step,
+    contacts_per_floe (contact points per floe at the end of the timed run),
     phase_ms_per_step (broadphase, narrowphase, solve, integrate; only with ``profile``:
     a ``ti.sync()`` between phases), arch, precision, execution (``cpu-serial``,
     ``cpu-threaded`` or ``gpu``, see :attr:`IceTank.execution`), max_penetration, tau_ice_b.
@@ -101,6 +102,8 @@ def run_bench(n_floes: int, seconds: float = 5.0, dt: float = 0.01, arch: str = 
     res = tank.advance(steps * dt)
     wall = time.perf_counter() - t0
     nf = tank.n_floes
+    # contact points per floe at the end of the timed run (the solve's work is per contact)
+    cpf = float(tank.s.cn.to_numpy()[:nf].mean()) if nf else 0.0
     out = dict(
         realtime_factor=steps * dt / wall,
         floes=nf,
@@ -109,6 +112,7 @@ def run_bench(n_floes: int, seconds: float = 5.0, dt: float = 0.01, arch: str = 
         wall_s=wall,
         floe_steps_per_s=nf * steps / wall,
         ns_per_floe_step=wall / (nf * steps) * 1e9,
+        contacts_per_floe=cpf,
         arch=arch,
         execution=tank.execution,
         precision=precision,

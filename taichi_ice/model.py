@@ -175,7 +175,10 @@ class State:
         self.fbend = ti.field(float, shape=NB)
         #: predicted twist and mobilities of each floe, one vector per body (layout.BVX ..)
         self.bk = ti.Vector.field(K.NBK, float, shape=NB)
-        self.P = ti.field(ti.i64, shape=(2, NB, K.N_P))
+        #: indexed P[buf, b, q] but stored body-major: a body's read and write buffers are
+        #: adjacent (one 192-byte block), so a contact touches a body in three cache lines
+        self.P = ti.field(ti.i64)
+        ti.root.dense(ti.j, NB).dense(ti.ik, (2, K.N_P)).place(self.P)
         bm = max(model.max_vertices, model.hull_v.shape[0])
         self.wv = ti.Vector.field(2, float, shape=(NB, bm))  # world vertices (this step)
         self.wn = ti.Vector.field(2, float, shape=(NB, bm))  # world edge normals

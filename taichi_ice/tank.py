@@ -144,8 +144,13 @@ class AdvanceResult:
 
 # Pool of allocated (Model, State) pairs keyed by their shapes. Kernels take the containers as
 # template arguments, so they compile once per container: re-using a released pair for a new
-# tank of the same shape class skips the ~5 s compilation (tests build many small tanks).
+# tank of the same shape class skips the compilation (about a minute for the 3-D solver on a
+# small CPU; tests and sweeps build many small tanks). The shapes come in coarse buckets so
+# that small tanks share one shape class.
 _POOL: dict = {}
+#: smallest floe capacity of a tank (every tank of up to half this many floes shares the
+#: same field shapes, hence the same compiled kernels; about 100 MB of fields)
+POOL_MIN_CAPACITY = 8192
 
 
 def _bucket(n: int, lo: int = 64) -> int:
@@ -214,10 +219,18 @@ class IceTank:
                                else field.thickness)
         self.draft = self.thickness * self.ice.density / self.water.density
         S = self.solver
-        cap = _bucket(int(math.ceil(S.capacity_factor * n0)))
+        #: most live floes (breaking stops here): capacity_factor * N0, in powers of two
+        self.max_floes = _bucket(int(math.ceil(S.capacity_factor * n0)))
+        cap = max(self.max_floes, POOL_MIN_CAPACITY)  # field rows (body ``cap`` is the hull)
         self.capacity = cap
         mv = v.shape[1]
+        self._mv = mv
         mass, inertia, area, radius, k_rot = self._floe_props(v, nv)
+        # the model's vertex slots come in buckets too (rows past a floe's count repeat its
+        # last vertex, the field convention), so fields of 4-gons and of 8-gons share kernels
+        mv_cap = _bucket(mv, 8)
+        if mv_cap > mv:
+            v = np.concatenate([v, np.repeat(v[:, -1:], mv_cap - mv, axis=1)], axis=1)
         self._max_radius = float(radius.max()) if n0 else 0.5
         # hull
         self.has_hull = hull is not None
@@ -238,14 +251,14 @@ class IceTank:
         ncx, ncy, cell = grid_shape(L, W, 2.0 * self._max_radius + S.contact_margin
                                     + S.neighbor_skin)
         self._cell = cell
-        kh_cap = _bucket(kh, 16)
-        cells_cap = _bucket(ncx * ncy, 1024)
-        ncy_cap = _bucket(ncy, 64)
-        key = (runtime_token(), cap, mv, kh_cap, cells_cap, ncy_cap, S.max_contacts_per_floe,
-               S.max_splits_per_step, S.max_pairs_per_floe)
+        kh_cap = _bucket(kh, 32)
+        cells_cap = _bucket(ncx * ncy, 4096)
+        ncy_cap = _bucket(ncy, 128)
+        key = (runtime_token(), cap, mv_cap, kh_cap, cells_cap, ncy_cap,
+               S.max_contacts_per_floe, S.max_splits_per_step, S.max_pairs_per_floe)
 
         def make():
-            mm = Model(cap, mv, kh_cap, cells_cap, ncy_cap)
+            mm = Model(cap, mv_cap, kh_cap, cells_cap, ncy_cap)
             ss = State(mm, S.max_contacts_per_floe, S.max_splits_per_step,
                        S.max_pairs_per_floe)
             return mm, ss
@@ -536,7 +549,7 @@ class IceTank:
             position_t=x[:n].astype(np.float64), angle=psi[:n].astype(np.float64),
             velocity_t=v[:n].astype(np.float64), omega=w[:n].astype(np.float64),
             n_vertices=self.m.nv.to_numpy()[:n],
-            vertices_local=self.m.verts.to_numpy()[:n].astype(np.float64),
+            vertices_local=self.m.verts.to_numpy()[:n, :self._mv].astype(np.float64),
             area=self.m.area.to_numpy()[:n].astype(np.float64),
             mass=self.m.mass.to_numpy()[:n].astype(np.float64),
             vessel_eta_t=np.array([x[H, 0], x[H, 1], psi[H]], dtype=np.float64),
@@ -749,7 +762,7 @@ class IceTank:
         from . import breaking
         nlive = self.n_floes
         m = self.m
-        mv = m.verts.shape[1]
+        mv = self._mv
         verts_all = m.verts.to_numpy()
         nv_all = m.nv.to_numpy()
         x_all = s.x.to_numpy()
@@ -766,7 +779,7 @@ class IceTank:
             a = int(ids[j])
             fz = float(ff[j, K.FL_FZ])
             ev = BreakEvent(self.t, a, fz, float(cap_all[a]), -1, "skipped")
-            if nlive >= self.capacity:
+            if nlive >= self.max_floes:
                 ev.status = "capacity_full"
                 self.skipped_splits += 1
                 self.break_events.append(ev)

@@ -82,27 +82,16 @@ def safe_inv(k):
 
 
 @ti.func
-def contact_frame(rec):
+def contact_rows(m: ti.template(), s: ti.template(), a, b, k, first):
+    """Contact ``k`` of floe ``a`` (other body ``b``): its record, frame and effective masses
+    (computed, and stored in the record, in the first pass of a step)."""
+    rec = s.cf[a, k]
     n = ti.Vector([rec[NX], rec[NY], rec[NZ]])
     ra = ti.Vector([rec[RAX], rec[RAY], rec[RAZ]])
     rb = ti.Vector([rec[RBX], rec[RBY], rec[RBZ]])
     fa = ti.Vector([rec[FAX], rec[FAY], rec[FAZ]])
     fb = ti.Vector([rec[FBX], rec[FBY], rec[FBZ]])
-    return n, ra, rb, fa, fb
-
-
-@ti.func
-def solve_contact(m: ti.template(), s: ti.template(), a, k, first, rd, wr):
-    """One Jacobi update of contact ``k`` of floe ``a`` (module docstring). The increments
-    of this pass and of the previous one are added to buffer ``wr`` (fixed point);
-    velocities are read from buffer ``rd``. The record ``s.cf`` is read (its effective
-    masses written in the first pass only); the impulses ``s.ci`` are rewritten."""
-    b = s.cb[a, k]
-    rec = s.cf[a, k]
-    imp = s.ci[a, k]
-    n, ra, rb, fa, fb = contact_frame(rec)
     t1, t2 = tangent_basis(n)
-    role = ti.cast(rec[FR], ti.i32)
     kn = rec[KN]
     kt = rec[KT]
     kt2 = rec[KT2]
@@ -113,43 +102,64 @@ def solve_contact(m: ti.template(), s: ti.template(), a, k, first, rd, wr):
         s.cf[a, k][KN] = kn
         s.cf[a, k][KT] = kt
         s.cf[a, k][KT2] = kt2
-    va, wa, vpa, wpa = body_velocity(m, s, a, rd)
-    vb, wb, vpb, wpb = body_velocity(m, s, b, rd)
+    return rec, n, ra, rb, fa, fb, t1, t2, kn, kt, kt2
+
+
+@ti.func
+def normal_and_split(m: ti.template(), rec, imp, n, ra, rb, kn, va, wa, vpa, wpa, vb, wb, vpb,
+                     wpb):
+    """The normal row (crushing cap) and the split-impulse row of one contact point: the new
+    accumulated impulses and their increments ``ln, dln, lp, dlp``."""
     dv = point_velocity(va, wa, ra) - point_velocity(vb, wb, rb)
     dvp = point_velocity(vpa, wpa, ra) - point_velocity(vpb, wpb, rb)
-    dt = m.prm[DT]
-    # normal
-    vn = n.dot(dv)
     ln_old = imp[LN]
-    ln = ti.min(ti.max(ln_old - (vn - rec[TGT]) * kn, 0.0), rec[CAP])
-    dln = ln - ln_old
-    # friction cone (patch rows for manifolds)
-    lt_old = imp[LT]
-    lt2_old = imp[LT2]
-    lt = lt_old
-    lt2 = lt2_old
-    if role > 0:
-        dvf = point_velocity(va, wa, fa) - point_velocity(vb, wb, fb)
-        lnt = ln
-        if role == 2:
-            lnt += s.ci[a, k + 1][LN]
-        lim = rec[MUS] * lnt
-        lt = lt_old - t1.dot(dvf) * kt
-        lt2 = lt2_old - t2.dot(dvf) * kt2
-        tl = ti.sqrt(lt * lt + lt2 * lt2)
-        if tl > lim:
-            sc = 0.0
-            if tl > 0.0:
-                sc = lim / tl
-            lt *= sc
-            lt2 *= sc
-    dlt = lt - lt_old
-    dlt2 = lt2 - lt2_old
-    # split impulse (position correction on pseudo-velocities)
-    tgt_p = m.prm[BETA] * ti.max(-rec[SEP] - m.prm[SLOP], 0.0) / dt
+    ln = ti.min(ti.max(ln_old - (n.dot(dv) - rec[TGT]) * kn, 0.0), rec[CAP])
+    tgt_p = m.prm[BETA] * ti.max(-rec[SEP] - m.prm[SLOP], 0.0) / m.prm[DT]
     lp_old = imp[LP]
     lp = ti.max(lp_old - (n.dot(dvp) - tgt_p) * kn, 0.0)
-    dlp = lp - lp_old
+    return ln, ln - ln_old, lp, lp - lp_old
+
+
+@ti.func
+def friction_cone(rec, imp, lnt, t1, t2, fa, fb, kt, kt2, va, wa, vb, wb):
+    """The two friction rows at the (patch) friction point, projected on the Coulomb disc
+    ``|lambda_t| <= mu lnt``: the new impulses and their increments."""
+    dvf = point_velocity(va, wa, fa) - point_velocity(vb, wb, fb)
+    lim = rec[MUS] * lnt
+    lt_old = imp[LT]
+    lt2_old = imp[LT2]
+    lt = lt_old - t1.dot(dvf) * kt
+    lt2 = lt2_old - t2.dot(dvf) * kt2
+    tl = ti.sqrt(lt * lt + lt2 * lt2)
+    if tl > lim:
+        sc = 0.0
+        if tl > 0.0:
+            sc = lim / tl
+        lt *= sc
+        lt2 *= sc
+    return lt, lt2, lt - lt_old, lt2 - lt2_old
+
+
+@ti.func
+def solve_contact(m: ti.template(), s: ti.template(), a, k, first, rd, wr, va, wa, vpa, wpa):
+    """One Jacobi update of the single contact point ``k`` of floe ``a`` (role 1, or a
+    manifold's first point whose partner did not fit), whose velocities ``va, wa`` and
+    pseudo-velocities ``vpa, wpa`` from buffer ``rd`` are given (the same for all its
+    contacts in a pass). The increments of this pass and of the previous one are added to
+    buffer ``wr`` (fixed point); body b's velocities are read from buffer ``rd``."""
+    b = s.cb[a, k]
+    rec, n, ra, rb, fa, fb, t1, t2, kn, kt, kt2 = contact_rows(m, s, a, b, k, first)
+    imp = s.ci[a, k]
+    vb, wb, vpb, wpb = body_velocity(m, s, b, rd)
+    ln, dln, lp, dlp = normal_and_split(m, rec, imp, n, ra, rb, kn, va, wa, vpa, wpa, vb, wb,
+                                        vpb, wpb)
+    lt = imp[LT]
+    lt2 = imp[LT2]
+    dlt = 0.0
+    dlt2 = 0.0
+    if ti.cast(rec[FR], ti.i32) > 0:
+        lt, lt2, dlt, dlt2 = friction_cone(rec, imp, ln, t1, t2, fa, fb, kt, kt2, va, wa, vb,
+                                           wb)
     # total increment to add to the write buffer: this pass + previous pass
     en = dln + imp[DN]
     et = dlt + imp[DTG]
@@ -165,16 +175,71 @@ def solve_contact(m: ti.template(), s: ti.template(), a, k, first, rd, wr):
 
 
 @ti.func
+def solve_manifold(m: ti.template(), s: ti.template(), a, k, first, rd, wr, va, wa, vpa,
+                   wpa):
+    """One Jacobi update of the two-point manifold in slots ``k`` (role 2: carries the patch
+    friction rows) and ``k + 1`` (role 0) of floe ``a``, against the same body ``b``.
+
+    Each point has its own normal row and split row; the friction limit is ``mu`` times the
+    manifold's normal impulse, the first point's new one plus the second's from the previous
+    pass (the order of the per-point updates this replaces). Body ``b`` is read once and
+    the increments of both points are added to each body's totals in one go."""
+    b = s.cb[a, k]
+    vb, wb, vpb, wpb = body_velocity(m, s, b, rd)
+    rec1, n1, ra1, rb1, fa, fb, t1, t2, kn1, kt, kt2 = contact_rows(m, s, a, b, k, first)
+    rec2, n2, ra2, rb2, _fa2, _fb2, _t12, _t22, kn2, _kt2, _kt22 = contact_rows(
+        m, s, a, b, k + 1, first)
+    imp1 = s.ci[a, k]
+    imp2 = s.ci[a, k + 1]
+    ln1, dln1, lp1, dlp1 = normal_and_split(m, rec1, imp1, n1, ra1, rb1, kn1, va, wa, vpa, wpa,
+                                            vb, wb, vpb, wpb)
+    lt, lt2, dlt, dlt2 = friction_cone(rec1, imp1, ln1 + imp2[LN], t1, t2, fa, fb, kt, kt2, va,
+                                       wa, vb, wb)
+    ln2, dln2, lp2, dlp2 = normal_and_split(m, rec2, imp2, n2, ra2, rb2, kn2, va, wa, vpa, wpa,
+                                            vb, wb, vpb, wpb)
+    en1 = dln1 + imp1[DN]
+    et = dlt + imp1[DTG]
+    et2 = dlt2 + imp1[DTG2]
+    ep1 = dlp1 + imp1[DP]
+    en2 = dln2 + imp2[DN]
+    ep2 = dlp2 + imp2[DP]
+    s.ci[a, k] = ti.Vector([ln1, lt, lt2, lp1, dln1, dlt, dlt2, dlp1])
+    s.ci[a, k + 1] = ti.Vector([ln2, 0.0, 0.0, lp2, dln2, 0.0, 0.0, dlp2])
+    if en1 != 0.0 or en2 != 0.0 or et != 0.0 or et2 != 0.0 or ep1 != 0.0 or ep2 != 0.0:
+        Jn1 = en1 * n1
+        Jn2 = en2 * n2
+        Jt = et * t1 + et2 * t2
+        Jp1 = ep1 * n1
+        Jp2 = ep2 * n2
+        J = Jn1 + Jn2 + Jt
+        Jp = Jp1 + Jp2
+        add_impulse(s, wr, a, J, ra1.cross(Jn1) + ra2.cross(Jn2) + fa.cross(Jt), Jp,
+                    ra1.cross(Jp1) + ra2.cross(Jp2), 1)
+        add_impulse(s, wr, b, J, rb1.cross(Jn1) + rb2.cross(Jn2) + fb.cross(Jt), Jp,
+                    rb1.cross(Jp1) + rb2.cross(Jp2), -1)
+
+
+@ti.func
 def solve_pass(m: ti.template(), s: ti.template(), it, serial: ti.template()):
     """Jacobi pass ``it`` over every contact (one task; reads buffer ``(it + 1) % 2``, adds
-    into buffer ``it % 2``)."""
+    into buffer ``it % 2``). A floe's own velocities are read once for all its contacts,
+    and a two-point manifold is solved as one unit (:func:`solve_manifold`)."""
     first = it == 0
     rd = (it + 1) % 2
     wr = it % 2
     ti.loop_config(serialize=serial)
     for a in range(s.si[N_LIVE]):
-        for k in range(s.cn[a]):
-            solve_contact(m, s, a, k, first, rd, wr)
+        nc = s.cn[a]
+        if nc > 0:
+            va, wa, vpa, wpa = body_velocity(m, s, a, rd)
+            k = 0
+            while k < nc:
+                if ti.cast(s.cf[a, k][FR], ti.i32) == 2 and k + 1 < nc:
+                    solve_manifold(m, s, a, k, first, rd, wr, va, wa, vpa, wpa)
+                    k += 2
+                else:
+                    solve_contact(m, s, a, k, first, rd, wr, va, wa, vpa, wpa)
+                    k += 1
 
 
 @ti.func
