@@ -252,7 +252,7 @@ class IceTank:
                                     + S.neighbor_skin)
         self._cell = cell
         kh_cap = _bucket(kh, 32)
-        cells_cap = _bucket(ncx * ncy, 4096)
+        cells_cap = _bucket(ncx * ncy, 16384)
         ncy_cap = _bucket(ncy, 128)
         key = (runtime_token(), cap, mv_cap, kh_cap, cells_cap, ncy_cap,
                S.max_contacts_per_floe, S.max_splits_per_step, S.max_pairs_per_floe)

@@ -141,70 +141,61 @@ def friction_cone(rec, imp, lnt, t1, t2, fa, fb, kt, kt2, va, wa, vb, wb):
 
 
 @ti.func
-def solve_contact(m: ti.template(), s: ti.template(), a, k, first, rd, wr, va, wa, vpa, wpa):
-    """One Jacobi update of the single contact point ``k`` of floe ``a`` (role 1, or a
-    manifold's first point whose partner did not fit), whose velocities ``va, wa`` and
-    pseudo-velocities ``vpa, wpa`` from buffer ``rd`` are given (the same for all its
-    contacts in a pass). The increments of this pass and of the previous one are added to
-    buffer ``wr`` (fixed point); body b's velocities are read from buffer ``rd``."""
-    b = s.cb[a, k]
-    rec, n, ra, rb, fa, fb, t1, t2, kn, kt, kt2 = contact_rows(m, s, a, b, k, first)
-    imp = s.ci[a, k]
-    vb, wb, vpb, wpb = body_velocity(m, s, b, rd)
-    ln, dln, lp, dlp = normal_and_split(m, rec, imp, n, ra, rb, kn, va, wa, vpa, wpa, vb, wb,
-                                        vpb, wpb)
-    lt = imp[LT]
-    lt2 = imp[LT2]
-    dlt = 0.0
-    dlt2 = 0.0
-    if ti.cast(rec[FR], ti.i32) > 0:
-        lt, lt2, dlt, dlt2 = friction_cone(rec, imp, ln, t1, t2, fa, fb, kt, kt2, va, wa, vb,
-                                           wb)
-    # total increment to add to the write buffer: this pass + previous pass
-    en = dln + imp[DN]
-    et = dlt + imp[DTG]
-    et2 = dlt2 + imp[DTG2]
-    ep = dlp + imp[DP]
-    s.ci[a, k] = ti.Vector([ln, lt, lt2, lp, dln, dlt, dlt2, dlp])
-    if en != 0.0 or et != 0.0 or et2 != 0.0 or ep != 0.0:
-        Jn = en * n
-        Jt = et * t1 + et2 * t2
-        Jp = ep * n
-        add_impulse(s, wr, a, Jn + Jt, ra.cross(Jn) + fa.cross(Jt), Jp, ra.cross(Jp), 1)
-        add_impulse(s, wr, b, Jn + Jt, rb.cross(Jn) + fb.cross(Jt), Jp, rb.cross(Jp), -1)
+def solve_unit(m: ti.template(), s: ti.template(), a, k, two, first, rd, wr, va, wa, vpa,
+               wpa):
+    """One Jacobi update of a contact unit of floe ``a``: the single point in slot ``k``
+    (``two`` false), or the two-point manifold in slots ``k`` (role 2: it carries the patch
+    friction rows) and ``k + 1`` (role 0) against the same body ``b``.
 
-
-@ti.func
-def solve_manifold(m: ti.template(), s: ti.template(), a, k, first, rd, wr, va, wa, vpa,
-                   wpa):
-    """One Jacobi update of the two-point manifold in slots ``k`` (role 2: carries the patch
-    friction rows) and ``k + 1`` (role 0) of floe ``a``, against the same body ``b``.
-
-    Each point has its own normal row and split row; the friction limit is ``mu`` times the
-    manifold's normal impulse, the first point's new one plus the second's from the previous
-    pass (the order of the per-point updates this replaces). Body ``b`` is read once and
-    the increments of both points are added to each body's totals in one go."""
+    Floe a's velocities ``va, wa`` and pseudo-velocities ``vpa, wpa`` from buffer ``rd`` are
+    given (the same for all its contacts in a pass); body b's are read from buffer ``rd``,
+    once for the unit. Each point has its own normal row and split row; the friction limit
+    is ``mu`` times the unit's normal impulse (for a manifold the first point's new one plus
+    the second's from the previous pass). The increments of this pass and of the previous
+    one, of all the unit's points, are added to each body's totals in buffer ``wr`` in one
+    go (fixed point). One inlined copy serves both kinds of unit (compile time)."""
     b = s.cb[a, k]
     vb, wb, vpb, wpb = body_velocity(m, s, b, rd)
     rec1, n1, ra1, rb1, fa, fb, t1, t2, kn1, kt, kt2 = contact_rows(m, s, a, b, k, first)
-    rec2, n2, ra2, rb2, _fa2, _fb2, _t12, _t22, kn2, _kt2, _kt22 = contact_rows(
-        m, s, a, b, k + 1, first)
     imp1 = s.ci[a, k]
-    imp2 = s.ci[a, k + 1]
     ln1, dln1, lp1, dlp1 = normal_and_split(m, rec1, imp1, n1, ra1, rb1, kn1, va, wa, vpa, wpa,
                                             vb, wb, vpb, wpb)
-    lt, lt2, dlt, dlt2 = friction_cone(rec1, imp1, ln1 + imp2[LN], t1, t2, fa, fb, kt, kt2, va,
-                                       wa, vb, wb)
-    ln2, dln2, lp2, dlp2 = normal_and_split(m, rec2, imp2, n2, ra2, rb2, kn2, va, wa, vpa, wpa,
-                                            vb, wb, vpb, wpb)
+    zero3 = ti.Vector([0.0, 0.0, 0.0])
+    n2 = zero3
+    ra2 = zero3
+    rb2 = zero3
+    ln2_old = 0.0
+    ln2 = 0.0
+    dln2 = 0.0
+    lp2 = 0.0
+    dlp2 = 0.0
+    en2 = 0.0
+    ep2 = 0.0
+    if two:
+        rec2, n2b, ra2b, rb2b, _fa2, _fb2, _t12, _t22, kn2, _kt2, _kt22 = contact_rows(
+            m, s, a, b, k + 1, first)
+        imp2 = s.ci[a, k + 1]
+        n2 = n2b
+        ra2 = ra2b
+        rb2 = rb2b
+        ln2_old = imp2[LN]
+        ln2, dln2, lp2, dlp2 = normal_and_split(m, rec2, imp2, n2, ra2, rb2, kn2, va, wa, vpa,
+                                                wpa, vb, wb, vpb, wpb)
+        en2 = dln2 + imp2[DN]
+        ep2 = dlp2 + imp2[DP]
+        s.ci[a, k + 1] = ti.Vector([ln2, 0.0, 0.0, lp2, dln2, 0.0, 0.0, dlp2])
+    lt = imp1[LT]
+    lt2 = imp1[LT2]
+    dlt = 0.0
+    dlt2 = 0.0
+    if ti.cast(rec1[FR], ti.i32) > 0:
+        lt, lt2, dlt, dlt2 = friction_cone(rec1, imp1, ln1 + ln2_old, t1, t2, fa, fb, kt, kt2,
+                                           va, wa, vb, wb)
     en1 = dln1 + imp1[DN]
     et = dlt + imp1[DTG]
     et2 = dlt2 + imp1[DTG2]
     ep1 = dlp1 + imp1[DP]
-    en2 = dln2 + imp2[DN]
-    ep2 = dlp2 + imp2[DP]
     s.ci[a, k] = ti.Vector([ln1, lt, lt2, lp1, dln1, dlt, dlt2, dlp1])
-    s.ci[a, k + 1] = ti.Vector([ln2, 0.0, 0.0, lp2, dln2, 0.0, 0.0, dlp2])
     if en1 != 0.0 or en2 != 0.0 or et != 0.0 or et2 != 0.0 or ep1 != 0.0 or ep2 != 0.0:
         Jn1 = en1 * n1
         Jn2 = en2 * n2
@@ -223,7 +214,7 @@ def solve_manifold(m: ti.template(), s: ti.template(), a, k, first, rd, wr, va, 
 def solve_pass(m: ti.template(), s: ti.template(), it, serial: ti.template()):
     """Jacobi pass ``it`` over every contact (one task; reads buffer ``(it + 1) % 2``, adds
     into buffer ``it % 2``). A floe's own velocities are read once for all its contacts,
-    and a two-point manifold is solved as one unit (:func:`solve_manifold`)."""
+    and a two-point manifold is solved as one unit (:func:`solve_unit`)."""
     first = it == 0
     rd = (it + 1) % 2
     wr = it % 2
@@ -234,12 +225,9 @@ def solve_pass(m: ti.template(), s: ti.template(), it, serial: ti.template()):
             va, wa, vpa, wpa = body_velocity(m, s, a, rd)
             k = 0
             while k < nc:
-                if ti.cast(s.cf[a, k][FR], ti.i32) == 2 and k + 1 < nc:
-                    solve_manifold(m, s, a, k, first, rd, wr, va, wa, vpa, wpa)
-                    k += 2
-                else:
-                    solve_contact(m, s, a, k, first, rd, wr, va, wa, vpa, wpa)
-                    k += 1
+                two = ti.cast(s.cf[a, k][FR], ti.i32) == 2 and k + 1 < nc
+                solve_unit(m, s, a, k, two, first, rd, wr, va, wa, vpa, wpa)
+                k += 2 if two else 1
 
 
 @ti.func

@@ -70,9 +70,10 @@ def k_pre(m: ti.template(), s: ti.template(), serial: ti.template()):
     phase_narrowphase(m, s, serial)
 
 
-#: Jacobi passes unrolled per solve launch of the threaded path (compile time grows ~1 s per
-#: copy; a parallel pass needs its own top-level loop, so it cannot be a runtime loop).
-SOLVE_CHUNK = 5
+#: Jacobi passes unrolled per solve launch of the threaded path (a parallel pass needs its own
+#: top-level loop, so it cannot be a runtime loop). One: every unrolled copy of the 3-D
+#: contact solve adds tens of seconds of compilation, and a launch costs ~20 us.
+SOLVE_CHUNK = 1
 
 
 def k_step(m, s, iters: int):
