@@ -19,8 +19,8 @@ from .conftest import DATA, ROOT, SMALL_DP
 def test_sigint_writes_partial_results(tmp_path):
     out = tmp_path / "partial.nc"
     cmd = [sys.executable, "-m", "icetank.cli", "dp", str(DATA / "case1.toml"), "--out", str(out),
-           "--json", "--duration", "100"]
-    for s in SMALL_DP:
+           "--json", "--duration", "1000"]  # far longer than the test waits: always cut short
+    for s in SMALL_DP + ["drift.max_speed=0.01"]:  # a slow drift keeps the track in the tank
         cmd += ["--set", s]
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     p = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
@@ -43,7 +43,7 @@ def test_sigint_writes_partial_results(tmp_path):
     ds = read_results(out)
     assert ds.attrs["status"] == "interrupted"
     stopped = float(ds.attrs["stopped_at_s"])
-    assert 0 < stopped < 100
+    assert 0 < stopped < 1000
     assert float(ds["time"].values[-1]) == pytest.approx(stopped)
     last = stdout.strip().splitlines()[-1]
     assert '"status": "interrupted"' in last

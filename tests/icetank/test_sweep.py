@@ -283,9 +283,11 @@ def test_ctrl_c_on_a_local_cluster_cancels_cleanly(tmp_path):
 
     from .conftest import ROOT
 
-    fixed = {"run.duration": 60.0, "run.snapshot_interval": 0.0}
-    fixed.update({s.split("=")[0]: s.split("=")[1] for s in SMALL_TOW
-                  if not s.startswith("run.snapshot")})
+    # cases long enough (a few seconds each once the kernels are in Taichi's cache) that the
+    # signal always lands while cases are still queued
+    fixed = {s.split("=")[0]: s.split("=")[1] for s in SMALL_TOW
+             if not s.startswith("run.snapshot") and not s.startswith("run.duration")}
+    fixed.update({"run.duration": 120.0, "run.snapshot_interval": 0.0})  # 12 m at 0.1 m/s
     spec_path = tmp_path / "sweep.toml"
     spec_path.write_text(_spec_text(fixed=fixed, seeds="[1, 2]", grid={
         "ice.thickness": "[0.02, 0.03]", "run.speed": "[0.05, 0.1]"}))
