@@ -120,6 +120,8 @@ class Model:
         self.c_heave = ti.field(float, shape=C)
         self.c_tilt = ti.field(float, shape=C)
         self.k_tilt = ti.field(float, shape=C)
+        #: mobilities of each floe, one vector (layout.BIM ..)
+        self.mob = ti.Vector.field(K.NMOB, float, shape=C)
         self.hull_v = ti.Vector.field(2, float, shape=kh)
         self.hull_n = ti.Vector.field(2, float, shape=kh)
         self.hull_n3 = ti.Vector.field(3, float, shape=kh)
@@ -173,7 +175,7 @@ class State:
         self.wh0 = ti.Vector.field(2, float, shape=NB)
         #: bending load (N, < 0 down), averaged over solver.breaking_load_time
         self.fbend = ti.field(float, shape=NB)
-        #: predicted twist and mobilities of each floe, one vector per body (layout.BVX ..)
+        #: predicted twist of each floe, one vector per body (layout.BVX ..)
         self.bk = ti.Vector.field(K.NBK, float, shape=NB)
         #: indexed P[buf, b, q] but stored body-major: a body's read and write buffers are
         #: adjacent (one 192-byte block), so a contact touches a body in three cache lines

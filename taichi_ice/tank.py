@@ -294,6 +294,9 @@ class IceTank:
         m.c_heave.from_numpy(pad(c_heave))
         m.c_tilt.from_numpy(pad(c_tilt))
         m.k_tilt.from_numpy(pad(k_tilt))
+        vf = 1.0 if S.vertical else 0.0  # the vertical mobilities: 0 when locked to the plane
+        m.mob.from_numpy(pad(np.stack([1.0 / mass, vf / mass, 1.0 / inertia, vf / ih], 1)
+                             if n0 else np.zeros((0, K.NMOB))))
         self.bending_capacity = self._bending_capacity()
         m.break_cap.from_numpy(pad(self._floe_break_cap(area), math.inf))
         hvp = np.zeros((kh_cap, 2))

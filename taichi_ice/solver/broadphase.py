@@ -1,7 +1,7 @@
 """Phase: predict and broad phase (uniform grid, counting sort + two-level prefix sum).
 
 Reads: poses and velocities, ``s.f_ext, s.t_ext``, ``s.ninc`` of the last step.
-Writes: cleared impulse totals ``s.P``, the predicted velocities and the body blocks ``s.bk``
+Writes: cleared impulse totals ``s.P``, the predicted velocities into the body blocks ``s.bk``
 (through
 :mod:`.hydro`: water drag, hydrostatics and vertical damping), the projected world vertices
 of moving floes, and on a rebuild step the grid (``s.floe_cell, s.cell_count, s.cell_start,
@@ -61,23 +61,13 @@ def phase_predict_and_count(m: ti.template(), s: ti.template(), serial: ti.templ
         v = s.v[a] + dt * m.inv_m[a] * s.f_ext[a]
         w = s.w[a] + dt * m.inv_i[a] * s.t_ext[a]
         v, w = drag_update(m, s, a, v, w, dt)
-        s.v0[a] = v
-        s.w0[a] = w
         # a floe at vertical rest stays there unless a contact moves it (its hydrostatic
         # load is exactly zero): skip the immersed-volume computation
+        vz0 = s.vz[a]
+        wh0 = s.wh[a]
         if m.gi[VERTICAL] == 1 and not vertical_rest(s, a):
-            vz, wh = vertical_update(m, s, a, dt)
-            s.vz0[a] = vz
-            s.wh0[a] = wh
-        else:
-            s.vz0[a] = s.vz[a]
-            s.wh0[a] = s.wh[a]
-        vf = ti.cast(m.gi[VERTICAL], float)  # 0: locked to the plane
-        im = m.inv_m[a]
-        vz0 = s.vz0[a]
-        wh0 = s.wh0[a]
-        s.bk[a] = ti.Vector([v[0], v[1], vz0, wh0[0], wh0[1], w, im, im * vf, m.inv_i[a],
-                             m.inv_ih[a] * vf])
+            vz0, wh0 = vertical_update(m, s, a, dt)
+        s.bk[a] = ti.Vector([v[0], v[1], vz0, wh0[0], wh0[1], w])
         if s.still[a] == 0 or m.gi[SKIP_STILL] == 0:
             floe_world(m, s, a)
         if s.si[N_REBUILD] == 1:

@@ -42,6 +42,7 @@ from .layout import (
     SLIDE_EPS,
     body_velocity,
     point_velocity,
+    predicted_motion,
     tangent_basis,
 )
 from .vessel import AREA_FIX
@@ -58,7 +59,16 @@ def phase_integrate(m: ti.template(), s: ti.template(), buf, serial: ti.template
         if a < m.ncells_f[None]:
             s.cell_count[a] = 0
         if a < nlive:
-            v3, w3, vp3, wp3 = body_velocity(m, s, a, buf)
+            # no contact touched the floe this step: its impulse totals are zero, its
+            # velocity is the predicted one (exactly what the totals would add to it)
+            v3 = ti.Vector([0.0, 0.0, 0.0])
+            w3 = ti.Vector([0.0, 0.0, 0.0])
+            vp3 = ti.Vector([0.0, 0.0, 0.0])
+            wp3 = ti.Vector([0.0, 0.0, 0.0])
+            if s.ninc[a] == 0:
+                v3, w3 = predicted_motion(m, s, a)
+            else:
+                v3, w3, vp3, wp3 = body_velocity(m, s, a, buf)
             v = ti.Vector([v3[0], v3[1]])
             w = w3[2]
             s.v[a] = v

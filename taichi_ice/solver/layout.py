@@ -83,11 +83,15 @@ LN, LT, LT2, LP, DN, DTG, DTG2, DP = range(8)
 NCI = 8
 # ---- body block (s.bk[b] vector, written by the prediction every step) --------------------
 #: predicted velocity (vx, vy, vz) and angular rate (wx, wy, wz) of a floe before the contact
-#: impulses, then its mobilities: 1/m in the plane, 1/m vertically, 1/I_z, 1/I_h about the
-#: horizontal axes (the vertical ones 0 when the floes are locked to the plane). One vector
-#: per body, so the solve reads a body in one or two cache lines instead of one per field.
-BVX, BVY, BVZ, BWX, BWY, BWZ, BIM, BIMZ, BII, BIH = range(10)
-NBK = 10
+#: impulses: one vector per body, so the solve reads a body in one cache line instead of one
+#: per field (the vessel keeps ``s.v0, s.w0``)
+BVX, BVY, BVZ, BWX, BWY, BWZ = range(6)
+NBK = 6
+# ---- floe mobilities (m.mob[a] vector, static) --------------------------------------------
+#: 1/m in the plane, 1/m vertically, 1/I_z, 1/I_h about the horizontal axes (the vertical ones
+#: 0 when the floes are locked to the plane)
+BIM, BIMZ, BII, BIH = range(4)
+NMOB = 4
 #: contact kinds (s.ck feature keys are per kind; ``s.cb`` holds the other body)
 # ---- flag record (s.flag_f[q] vector) ------------------------------------------------------
 FL_PX, FL_PY, FL_NX, FL_NY, FL_FZ = 0, 1, 2, 3, 4
@@ -172,10 +176,11 @@ def body_velocity(m: ti.template(), s: ti.template(), b, buf):
             wp = ti.Vector([0.0, 0.0, s.hull_invI[None] * Lp])
         else:
             bk = s.bk[b]
-            im = bk[BIM]
-            imz = bk[BIMZ]
-            ii = bk[BII]
-            ih = bk[BIH]
+            mob = m.mob[b]
+            im = mob[BIM]
+            imz = mob[BIMZ]
+            ii = mob[BII]
+            ih = mob[BIH]
             Pz = ti.cast(s.P[buf, b, PZ_], float) * INV_FIX
             Lx = ti.cast(s.P[buf, b, LX_], float) * INV_FIX
             Ly = ti.cast(s.P[buf, b, LY_], float) * INV_FIX
@@ -207,9 +212,9 @@ def body_eff_mass(m: ti.template(), s: ti.template(), b, r, n):
             nh = ti.Vector([n[0], n[1]])
             k = (nh.dot(s.hull_invM[None] @ nh) + rn[2] * rn[2] * s.hull_invI[None]) * cnt
         else:
-            bk = s.bk[b]
-            k = (bk[BIM] * (n[0] * n[0] + n[1] * n[1]) + bk[BIMZ] * n[2] * n[2]
-                 + (rn[0] * rn[0] + rn[1] * rn[1]) * bk[BIH] + rn[2] * rn[2] * bk[BII]) * cnt
+            mob = m.mob[b]
+            k = (mob[BIM] * (n[0] * n[0] + n[1] * n[1]) + mob[BIMZ] * n[2] * n[2]
+                 + (rn[0] * rn[0] + rn[1] * rn[1]) * mob[BIH] + rn[2] * rn[2] * mob[BII]) * cnt
     return k
 
 
@@ -240,12 +245,13 @@ def predicted_motion(m: ti.template(), s: ti.template(), b):
     v = ti.Vector([0.0, 0.0, 0.0])
     w = ti.Vector([0.0, 0.0, 0.0])
     if b >= 0:
-        v = ti.Vector([s.v0[b][0], s.v0[b][1], 0.0])
-        w = ti.Vector([0.0, 0.0, s.w0[b]])
-        if b != s.hull_index:
-            v[2] = s.vz0[b]
-            w[0] = s.wh0[b][0]
-            w[1] = s.wh0[b][1]
+        if b == s.hull_index:
+            v = ti.Vector([s.v0[b][0], s.v0[b][1], 0.0])
+            w = ti.Vector([0.0, 0.0, s.w0[b]])
+        else:
+            bk = s.bk[b]
+            v = ti.Vector([bk[BVX], bk[BVY], bk[BVZ]])
+            w = ti.Vector([bk[BWX], bk[BWY], bk[BWZ]])
     return v, w
 
 

@@ -55,6 +55,7 @@ from .layout import (
     TOW_R,
     TOW_X,
     TOW_Y,
+    VERTICAL,
 )
 from .narrowphase import phase_narrowphase
 from .vessel import phase_vessel
@@ -239,6 +240,8 @@ def k_write_floe(m: ti.template(), s: ti.template(), a: ti.i32,
     m.c_heave[a] = props[10]
     m.c_tilt[a] = props[11]
     m.k_tilt[a] = props[12]
+    vf = ti.cast(m.gi[VERTICAL], float)
+    m.mob[a] = ti.Vector([props[1], props[1] * vf, props[3], props[9] * vf])
     s.x[a] = ti.Vector([pose[0], pose[1]])
     s.psi[a] = pose[2]
     s.v[a] = ti.Vector([pose[3], pose[4]])

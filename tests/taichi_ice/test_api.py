@@ -62,29 +62,28 @@ def test_advance_needs_whole_steps_and_snapshot_shapes():
 
 
 def test_small_tanks_share_field_shapes_and_keep_their_own():
-    """Kernels compile once per field-shape class, so tanks come in coarse shape buckets: a
-    one-square hull-less tank (4-vertex polygons) and a generated field of 8-gons with the
-    drillship hull get the same fields. The padding stays inside: each snapshot has its
-    field's own vertex count, and the breaking limit is still capacity_factor * N0 (in
-    powers of two, at least 64), not the field capacity."""
+    """Kernels compile once per set of fields, so tanks come in coarse shape buckets and a
+    closed tank's fields are reused: a one-square hull-less tank (4-vertex polygons) and,
+    after it, a generated field of 8-gons with the drillship hull get the very same fields
+    (no second compilation). The padding stays inside: each snapshot has its field's own
+    vertex count, and the breaking limit is still capacity_factor * N0 (in powers of two, at
+    least 64), not the field capacity."""
     from taichi_ice.field import FloeSizeDistribution, generate_ice_field
     from taichi_ice.hull import drillship_hull
 
     a = IceTank(hand_field([square(0.5, n_pad=4)], [[3.0, -2.5]]), None,
                 tank=TankParams(10.0, 5.0))
+    assert a.snapshot()["vertices_local"].shape == (1, 4, 2)
+    assert a.max_floes == 64
+    r = a.advance(0.05)  # the padded 4-gon floats at rest in still water, exactly
+    assert r.n_floes == 1 and np.array_equal(a.snapshot()["position_t"], [[3.0, -2.5]])
+    fields = (a.m, a.s)
+    a.close()
     f = generate_ice_field(14.0, 5.0, 0.6, 0.0287,
                            FloeSizeDistribution("uniform", 0.8, 0.05, 0.6, 1.0), 3)
     b = IceTank(f, drillship_hull(), tank=TankParams(14.0, 5.0),
                 solver=SolverParams(capacity_factor=3.0))
-    for fa, fb in ((a.m.verts, b.m.verts), (a.m.hull_v, b.m.hull_v), (a.s.cf, b.s.cf),
-                   (a.s.P, b.s.P), (a.s.cell_count, b.s.cell_count)):
-        assert fa.shape == fb.shape
-    assert a.capacity == b.capacity
-    assert a.snapshot()["vertices_local"].shape == (1, 4, 2)
+    assert b.m is fields[0] and b.s is fields[1]
     assert b.snapshot()["vertices_local"].shape == (f.n_floes, f.vertices.shape[1], 2)
-    assert a.max_floes == 64
     assert b.max_floes == max(64, 1 << (int(np.ceil(3.0 * f.n_floes)) - 1).bit_length())
-    r = a.advance(0.05)  # the padded 4-gon moves like a 4-gon: at rest in still water
-    assert r.n_floes == 1 and np.allclose(a.snapshot()["position_t"], [[3.0, -2.5]])
-    a.close()
     b.close()
