@@ -23,8 +23,11 @@ def test_sigint_writes_partial_results(tmp_path):
     for s in SMALL_DP + ["drift.max_speed=0.01"]:  # a slow drift keeps the track in the tank
         cmd += ["--set", s]
     env = dict(os.environ, PYTHONUNBUFFERED="1")
+    # default SIGINT in the child even when this test runs in a background job (which starts
+    # with SIGINT ignored, and Python then installs no KeyboardInterrupt handler)
     p = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                         text=True, env=env)
+                         text=True, env=env,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     # wait until the progress bar shows simulated time, i.e. the loop is running
     t0 = time.time()
     buf = ""

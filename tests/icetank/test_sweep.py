@@ -287,7 +287,8 @@ def test_ctrl_c_on_a_local_cluster_cancels_cleanly(tmp_path):
     # signal always lands while cases are still queued
     fixed = {s.split("=")[0]: s.split("=")[1] for s in SMALL_TOW
              if not s.startswith("run.snapshot") and not s.startswith("run.duration")}
-    fixed.update({"run.duration": 120.0, "run.snapshot_interval": 0.0})  # 12 m at 0.1 m/s
+    fixed.update({"tank.length": 40.0, "run.duration": 300.0,  # 30 m at 0.1 m/s
+                  "run.snapshot_interval": 0.0})
     spec_path = tmp_path / "sweep.toml"
     spec_path.write_text(_spec_text(fixed=fixed, seeds="[1, 2]", grid={
         "ice.thickness": "[0.02, 0.03]", "run.speed": "[0.05, 0.1]"}))
@@ -295,7 +296,8 @@ def test_ctrl_c_on_a_local_cluster_cancels_cleanly(tmp_path):
     p = subprocess.Popen([sys.executable, "-m", "icetank.cli", "sweep", str(spec_path),
                           "--out", str(out), "--workers", "2", "--json", "--no-progress"],
                          cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                         start_new_session=True)
+                         start_new_session=True,  # default SIGINT even from a background job
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     t0 = time.time()
     while not glob.glob(str(out / "runs" / "*.json")) and time.time() - t0 < 240:
         time.sleep(0.2)
