@@ -166,13 +166,11 @@ class State:
         self.f_ext = ti.Vector.field(2, float, shape=NB)
         self.t_ext = ti.field(float, shape=NB)
         #: heave (centroid height above its equilibrium height, m), tilt (rotation vector
-        #: about horizontal axes of {t}, rad), their rates and predicted rates
+        #: about horizontal axes of {t}, rad) and their rates (the predicted ones are in s.bk)
         self.z = ti.field(float, shape=NB)
         self.th = ti.Vector.field(2, float, shape=NB)
         self.vz = ti.field(float, shape=NB)
         self.wh = ti.Vector.field(2, float, shape=NB)
-        self.vz0 = ti.field(float, shape=NB)
-        self.wh0 = ti.Vector.field(2, float, shape=NB)
         #: bending load (N, < 0 down), averaged over solver.breaking_load_time
         self.fbend = ti.field(float, shape=NB)
         #: predicted twist of each floe, one vector per body (layout.BVX ..)

@@ -362,9 +362,9 @@ class IceTank:
         s.psi.from_numpy(psi)
         for f in (s.v, s.v0, s.f_ext):
             f.from_numpy(np.zeros((NB, 2)))
-        for f in (s.w, s.w0, s.t_ext, s.z, s.vz, s.vz0, s.fbend):
+        for f in (s.w, s.w0, s.t_ext, s.z, s.vz, s.fbend):
             f.from_numpy(np.zeros(NB))
-        for f in (s.th, s.wh, s.wh0):
+        for f in (s.th, s.wh):
             f.from_numpy(np.zeros((NB, 2)))
         s.si.from_numpy(np.zeros(K.N_SI, dtype=np.int32))
         # (the fields may come from the pool: clear what the still-floe skips rely on)

@@ -3,7 +3,7 @@ start of every step, before the contact solve).
 
 Reads: ``m`` (floe shapes, masses, inertias, drag factors, water parameters), ``s.x, s.psi,
 s.z, s.th`` (pose), ``s.v, s.w, s.vz, s.wh`` (velocities), ``s.f_ext, s.t_ext``.
-Writes: the predicted velocities ``s.v0, s.w0, s.vz0, s.wh0``.
+Writes: nothing; returns the predicted velocities (the broad phase stores them in ``s.bk``).
 
 Water drag in the plane (paper Table 1 coefficients)
 -----------------------------------------------------

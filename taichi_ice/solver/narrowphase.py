@@ -2,9 +2,9 @@
 
 Reads: ``m`` (floe polygons, hull planes and corners, materials), ``s.x, s.psi, s.z, s.th``
 (poses), the neighbour lists ``s.pl`` and the grid (broad phase), the predicted velocities
-``s.v0, s.w0, s.vz0, s.wh0``, last step's contact impulses ``s.pk, s.pw`` (warm start).
-Writes: world geometry ``s.wv, s.wn, s.hn3w, s.hcw``; the contacts of each floe ``s.cf, s.cb,
-s.ck, s.cn``; the warm-start impulses into buffer 1 of ``s.P``; ``s.ninc`` (contacts per body,
+``s.bk`` (the vessel's ``s.v0, s.w0``), last step's contact impulses ``s.pk, s.pw`` (warm start).
+Writes: world geometry ``s.wv, s.wn, s.hn3w, s.hcw``; the contacts of each floe ``s.cf, s.ci,
+s.cb, s.ck, s.cn``; the warm-start impulses into buffer 1 of ``s.P``; ``s.ninc`` (contacts per body,
 for mass splitting); the pair cache ``s.pe, s.ps``; diagnostics ``s.sd[MAX_PEN]``.
 
 Geometry
@@ -43,9 +43,11 @@ added per contact point:
   against the floe's top face (a floe straddling the narrow bottom of a flared hull).
 * **Walls** are vertical planes; the contact point is on the floe's mid-plane.
 
-Contact record (``layout.NX ..``): the 3-D normal, the offsets of the point from each body's
-origin (:func:`layout.body_origin`), the separation, the accumulated normal, two friction and
-the pseudo impulses, the crushing cap, the friction coefficients and the patch-friction point.
+Contact record (``s.cf``, ``layout.NX ..``): the 3-D normal, the offsets of the point and of
+the patch-friction point from each body's origin (:func:`layout.body_origin`), the separation,
+the target normal velocity, the crushing cap, the friction coefficient, the patch role and the
+3-D point; the impulses (warm-started here, then solved) are in ``s.ci`` (``layout.LN ..``).
+Both are stored slot-major (see :func:`taichi_ice.model._slot_major`).
 """
 
 import taichi as ti
