@@ -12,6 +12,7 @@ from .solver.step import (  # noqa: F401
     k_broadphase,
     k_integrate,
     k_kinetic_energy,
+    k_mobilities,
     k_narrowphase,
     k_pre,
     k_report,

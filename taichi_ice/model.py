@@ -132,7 +132,6 @@ class Model:
         self.ncells_f = ti.field(ti.i32, shape=())
 
 
-@ti.data_oriented
 def _slot_major(kind, rows: int, slots: int):
     """A ``(rows, slots)`` field indexed ``f[a, k]`` but stored slot-major: slot ``k`` of
     every floe is contiguous, so the first contacts (or pairs) of neighbouring floes share
@@ -144,6 +143,7 @@ def _slot_major(kind, rows: int, slots: int):
     return f
 
 
+@ti.data_oriented
 class State:
     """Dynamic data of one ice tank: poses, velocities, contacts, impulses, grid, diagnostics.
 

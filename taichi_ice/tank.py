@@ -294,9 +294,6 @@ class IceTank:
         m.c_heave.from_numpy(pad(c_heave))
         m.c_tilt.from_numpy(pad(c_tilt))
         m.k_tilt.from_numpy(pad(k_tilt))
-        vf = 1.0 if S.vertical else 0.0  # the vertical mobilities: 0 when locked to the plane
-        m.mob.from_numpy(pad(np.stack([1.0 / mass, vf / mass, 1.0 / inertia, vf / ih], 1)
-                             if n0 else np.zeros((0, K.NMOB))))
         self.bending_capacity = self._bending_capacity()
         m.break_cap.from_numpy(pad(self._floe_break_cap(area), math.inf))
         hvp = np.zeros((kh_cap, 2))
@@ -351,6 +348,7 @@ class IceTank:
         m.gi[K.HAS_HULL] = 1 if self.has_hull else 0
         m.gi[K.SKIP_STILL] = 1
         m.gi[K.VERTICAL] = 1 if S.vertical else 0
+        K.k_mobilities(m, n0)  # from the inverse masses and gi[VERTICAL] above
         # ---- fill the state ----
         NB = cap + 1
         x = np.zeros((NB, 2))

@@ -140,7 +140,7 @@ def phase_integrate(m: ti.template(), s: ti.template(), buf, serial: ti.template
                 role = ti.cast(rec[FR], ti.i32)
                 if role > 0:
                     lnt = imp[LN]
-                    if role == 2:
+                    if role == 2 and k + 1 < s.cn[a]:  # as in the solve: partner present
                         lnt += s.ci[a, k + 1][LN]
                     tl = ti.sqrt(imp[LT] * imp[LT] + imp[LT2] * imp[LT2])
                     saturated = tl >= 0.999 * rec[MUS] * lnt

@@ -216,6 +216,22 @@ def k_kinetic_energy(m: ti.template(), s: ti.template()) -> ti.f64:
     return ti.cast(s.ke_fix[None], ti.f64) / KE_FIX
 
 
+@ti.func
+def set_mobility(m: ti.template(), a):
+    """Floe ``a``'s mobility vector ``m.mob[a]`` from its inverse mass and inertias (the
+    vertical ones 0 when the floes are locked to the plane)."""
+    vf = ti.cast(m.gi[VERTICAL], float)
+    im = m.inv_m[a]
+    m.mob[a] = ti.Vector([im, im * vf, m.inv_i[a], m.inv_ih[a] * vf])
+
+
+@ti.kernel
+def k_mobilities(m: ti.template(), n: ti.i32):
+    """:func:`set_mobility` for floes ``0 .. n-1`` (after the model is filled)."""
+    for a in range(n):
+        set_mobility(m, a)
+
+
 @ti.kernel
 def k_write_floe(m: ti.template(), s: ti.template(), a: ti.i32,
                  verts: ti.types.ndarray(), nrm: ti.types.ndarray(), nv: ti.i32,
@@ -240,8 +256,7 @@ def k_write_floe(m: ti.template(), s: ti.template(), a: ti.i32,
     m.c_heave[a] = props[10]
     m.c_tilt[a] = props[11]
     m.k_tilt[a] = props[12]
-    vf = ti.cast(m.gi[VERTICAL], float)
-    m.mob[a] = ti.Vector([props[1], props[1] * vf, props[3], props[9] * vf])
+    set_mobility(m, a)
     s.x[a] = ti.Vector([pose[0], pose[1]])
     s.psi[a] = pose[2]
     s.v[a] = ti.Vector([pose[3], pose[4]])
