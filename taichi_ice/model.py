@@ -183,6 +183,9 @@ class State:
         self.wv = ti.Vector.field(2, float, shape=(NB, bm))  # world vertices (this step)
         self.wn = ti.Vector.field(2, float, shape=(NB, bm))  # world edge normals
         self.ninc = ti.field(ti.i32, shape=NB)
+        #: the last Jacobi pass of this step that changed an impulse on the body (-1: none
+        #: yet); the solve skips a unit whose bodies did not move in the previous pass
+        self.moved = ti.field(ti.i32, shape=NB)
         self.cn = ti.field(ti.i32, shape=C)
         self.pl = _slot_major(ti.i32, C, max_pairs)  # neighbour lists (b > a)
         self.pn = ti.field(ti.i32, shape=C)
@@ -199,6 +202,8 @@ class State:
         self.cb = _slot_major(ti.i32, C, max_contacts)
         self.cf = _slot_major(K.NCF, C, max_contacts)
         self.ci = _slot_major(K.NCI, C, max_contacts)  # the impulses of each contact
+        #: this step's contact units, what the solve's passes loop over (layout.UL_A ..)
+        self.ul = ti.Vector.field(4, ti.i32, shape=C * max_contacts)
         self.ck = _slot_major(ti.i32, C, max_contacts)  # feature keys
         self.pcn = ti.field(ti.i32, shape=C)  # previous step's contacts (warm start)
         self.pk = _slot_major(ti.i32, C, max_contacts)

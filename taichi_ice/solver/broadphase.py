@@ -20,6 +20,7 @@ from .layout import (
     N_LIVE,
     N_P,
     N_REBUILD,
+    N_UNITS,
     NCX,
     NCY,
     SKIP_STILL,
@@ -57,6 +58,7 @@ def phase_predict_and_count(m: ti.template(), s: ti.template(), serial: ti.templ
                 s.P[0, a, q] = 0
                 s.P[1, a, q] = 0
         s.ninc[a] = 0
+        s.moved[a] = -1
         s.cn[a] = 0
         v = s.v[a] + dt * m.inv_m[a] * s.f_ext[a]
         w = s.w[a] + dt * m.inv_i[a] * s.t_ext[a]
@@ -97,6 +99,7 @@ def phase_row_scan(m: ti.template(), s: ti.template(), serial: ti.template()):
 def phase_global_scan_and_vessel_predict(m: ti.template(), s: ti.template()):
     ti.loop_config(serialize=True)
     for _ in range(1):
+        s.si[N_UNITS] = 0  # the narrow phase lists this step's contact units
         acc = 0
         for r in range(m.gi[NCY]):
             t = s.row_total[r]

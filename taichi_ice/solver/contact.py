@@ -1,9 +1,10 @@
 """Phase: contact solve (velocity level, nonsmooth, Jacobi with mass splitting), in 3-D.
 
-Reads: the contact records ``s.cf, s.cb`` (narrow phase), the body blocks ``s.bk`` (predicted
+Reads: the contact units ``s.ul`` and records ``s.cf`` (narrow phase), the body blocks ``s.bk`` (predicted
 velocities and mobilities) and the impulse totals of the read buffer of ``s.P``. Writes: the
 contact impulses ``s.ci`` (accumulated and last-pass increments), the effective masses into
-``s.cf`` (first pass) and the increments into the write buffer of ``s.P``.
+``s.cf`` (first pass), the increments into the write buffer of ``s.P``, the units' quiet
+flags and the bodies' ``s.moved``.
 
 The physics of one contact (:func:`solve_contact`)
 --------------------------------------------------
@@ -50,7 +51,8 @@ from .layout import (
     LT,
     LT2,
     MUS,
-    N_LIVE,
+    N_QUIET,
+    N_UNITS,
     NX,
     NY,
     NZ,
@@ -61,9 +63,16 @@ from .layout import (
     RBY,
     RBZ,
     SEP,
+    SKIP_STILL,
     SLOP,
     TGT,
-    add_impulse,
+    UL_A,
+    UL_B,
+    UL_FL,
+    UL_K,
+    UL_QUIET,
+    UL_TWO,
+    add_impulse_pair,
     body_eff_mass,
     body_velocity,
     point_velocity,
@@ -141,20 +150,21 @@ def friction_cone(rec, imp, lnt, t1, t2, fa, fb, kt, kt2, va, wa, vb, wb):
 
 
 @ti.func
-def solve_unit(m: ti.template(), s: ti.template(), a, k, two, first, rd, wr, va, wa, vpa,
-               wpa):
+def solve_unit(m: ti.template(), s: ti.template(), a, b, k, two, first, it, rd, wr, va, wa,
+               vpa, wpa):
     """One Jacobi update of a contact unit of floe ``a``: the single point in slot ``k``
     (``two`` false), or the two-point manifold in slots ``k`` (role 2: it carries the patch
     friction rows) and ``k + 1`` (role 0) against the same body ``b``.
 
     Floe a's velocities ``va, wa`` and pseudo-velocities ``vpa, wpa`` from buffer ``rd`` are
-    given (the same for all its contacts in a pass); body b's are read from buffer ``rd``,
-    once for the unit. Each point has its own normal row and split row; the friction limit
+    given; body b's are read from buffer ``rd``, once for the unit. Each point has its own normal row and split row; the friction limit
     is ``mu`` times the unit's normal impulse (for a manifold the first point's new one plus
-    the second's from the previous pass). The increments of this pass and of the previous
+    the second's from the previous pass). The increments of the previous pass and of this
     one, of all the unit's points, are added to each body's totals in buffer ``wr`` in one
-    go (fixed point). One inlined copy serves both kinds of unit (compile time)."""
-    b = s.cb[a, k]
+    go (each pass's rounded to fixed point on its own, :func:`layout.add_impulse_pair`), and
+    a unit that changed an impulse marks both bodies moved in pass ``it`` (``s.moved``).
+    One inlined copy serves both kinds of unit (compile time). Returns whether an impulse
+    changed."""
     vb, wb, vpb, wpb = body_velocity(m, s, b, rd)
     rec1, n1, ra1, rb1, fa, fb, t1, t2, kn1, kt, kt2 = contact_rows(m, s, a, b, k, first)
     imp1 = s.ci[a, k]
@@ -169,8 +179,8 @@ def solve_unit(m: ti.template(), s: ti.template(), a, k, two, first, rd, wr, va,
     dln2 = 0.0
     lp2 = 0.0
     dlp2 = 0.0
-    en2 = 0.0
-    ep2 = 0.0
+    pn2 = 0.0
+    pp2 = 0.0
     if two:
         rec2, n2b, ra2b, rb2b, _fa2, _fb2, _t12, _t22, kn2, _kt2, _kt22 = contact_rows(
             m, s, a, b, k + 1, first)
@@ -181,8 +191,8 @@ def solve_unit(m: ti.template(), s: ti.template(), a, k, two, first, rd, wr, va,
         ln2_old = imp2[LN]
         ln2, dln2, lp2, dlp2 = normal_and_split(m, rec2, imp2, n2, ra2, rb2, kn2, va, wa, vpa,
                                                 wpa, vb, wb, vpb, wpb)
-        en2 = dln2 + imp2[DN]
-        ep2 = dlp2 + imp2[DP]
+        pn2 = imp2[DN]
+        pp2 = imp2[DP]
         s.ci[a, k + 1] = ti.Vector([ln2, 0.0, 0.0, lp2, dln2, 0.0, 0.0, dlp2])
     lt = imp1[LT]
     lt2 = imp1[LT2]
@@ -191,43 +201,79 @@ def solve_unit(m: ti.template(), s: ti.template(), a, k, two, first, rd, wr, va,
     if ti.cast(rec1[FR], ti.i32) > 0:
         lt, lt2, dlt, dlt2 = friction_cone(rec1, imp1, ln1 + ln2_old, t1, t2, fa, fb, kt, kt2,
                                            va, wa, vb, wb)
-    en1 = dln1 + imp1[DN]
-    et = dlt + imp1[DTG]
-    et2 = dlt2 + imp1[DTG2]
-    ep1 = dlp1 + imp1[DP]
     s.ci[a, k] = ti.Vector([ln1, lt, lt2, lp1, dln1, dlt, dlt2, dlp1])
-    if en1 != 0.0 or en2 != 0.0 or et != 0.0 or et2 != 0.0 or ep1 != 0.0 or ep2 != 0.0:
-        Jn1 = en1 * n1
-        Jn2 = en2 * n2
-        Jt = et * t1 + et2 * t2
-        Jp1 = ep1 * n1
-        Jp2 = ep2 * n2
+    now = dln1 != 0.0 or dln2 != 0.0 or dlt != 0.0 or dlt2 != 0.0 or dlp1 != 0.0 or dlp2 != 0.0
+    before = (imp1[DN] != 0.0 or pn2 != 0.0 or imp1[DTG] != 0.0 or imp1[DTG2] != 0.0
+              or imp1[DP] != 0.0 or pp2 != 0.0)
+    if now:
+        ti.atomic_max(s.moved[a], it)
+        if b >= 0:
+            ti.atomic_max(s.moved[b], it)
+    if now or before:
+        # this pass's increments ...
+        Jn1 = dln1 * n1
+        Jn2 = dln2 * n2
+        Jt = dlt * t1 + dlt2 * t2
+        Jp1 = dlp1 * n1
+        Jp2 = dlp2 * n2
+        # ... and the previous pass's (the write buffer holds the totals of two passes ago)
+        Kn1 = imp1[DN] * n1
+        Kn2 = pn2 * n2
+        Kt = imp1[DTG] * t1 + imp1[DTG2] * t2
+        Kp1 = imp1[DP] * n1
+        Kp2 = pp2 * n2
         J = Jn1 + Jn2 + Jt
         Jp = Jp1 + Jp2
-        add_impulse(s, wr, a, J, ra1.cross(Jn1) + ra2.cross(Jn2) + fa.cross(Jt), Jp,
-                    ra1.cross(Jp1) + ra2.cross(Jp2), 1)
-        add_impulse(s, wr, b, J, rb1.cross(Jn1) + rb2.cross(Jn2) + fb.cross(Jt), Jp,
-                    rb1.cross(Jp1) + rb2.cross(Jp2), -1)
+        Q = Kn1 + Kn2 + Kt
+        Qp = Kp1 + Kp2
+        add_impulse_pair(s, wr, a, J, ra1.cross(Jn1) + ra2.cross(Jn2) + fa.cross(Jt), Jp,
+                         ra1.cross(Jp1) + ra2.cross(Jp2), Q,
+                         ra1.cross(Kn1) + ra2.cross(Kn2) + fa.cross(Kt), Qp,
+                         ra1.cross(Kp1) + ra2.cross(Kp2), 1)
+        add_impulse_pair(s, wr, b, J, rb1.cross(Jn1) + rb2.cross(Jn2) + fb.cross(Jt), Jp,
+                         rb1.cross(Jp1) + rb2.cross(Jp2), Q,
+                         rb1.cross(Kn1) + rb2.cross(Kn2) + fb.cross(Kt), Qp,
+                         rb1.cross(Kp1) + rb2.cross(Kp2), -1)
+    return now
 
 
 @ti.func
 def solve_pass(m: ti.template(), s: ti.template(), it, serial: ti.template()):
-    """Jacobi pass ``it`` over every contact (one task; reads buffer ``(it + 1) % 2``, adds
-    into buffer ``it % 2``). A floe's own velocities are read once for all its contacts,
-    and a two-point manifold is solved as one unit (:func:`solve_unit`)."""
+    """Jacobi pass ``it`` over every contact unit (one task; reads buffer ``(it + 1) % 2``,
+    adds into buffer ``it % 2``).
+
+    The units are those the narrow phase listed this step in ``s.ul`` (:data:`layout.UL_A`
+    ..: the floe, its slot, the other body, the flags), 16 bytes each, so a pass streams the
+    list and touches a contact's record only when it solves it. From the second pass on a
+    *quiet* unit is skipped: none of its impulses changed in the previous pass (flag
+    :data:`layout.UL_QUIET`) and neither body's totals did (``s.moved`` of both bodies below
+    ``it - 1``). Its inputs (its impulses, both bodies' velocities) are then bit-for-bit those
+    of the previous pass, which left every impulse unchanged, so this pass would too:
+    skipping it is exact, and the result is the one of solving every unit in every pass
+    (``s.moved`` only grows within a step, so a value written concurrently in this pass can
+    only prevent a skip; the order of the list does not matter, every sum is fixed point)."""
     first = it == 0
     rd = (it + 1) % 2
     wr = it % 2
+    skip_on = (not first) and m.gi[SKIP_STILL] == 1
     ti.loop_config(serialize=serial)
-    for a in range(s.si[N_LIVE]):
-        nc = s.cn[a]
-        if nc > 0:
+    for u in range(s.si[N_UNITS]):
+        e = s.ul[u]
+        a = e[UL_A]
+        k = e[UL_K]
+        b = e[UL_B]
+        fl = e[UL_FL]
+        quiet = (fl & UL_QUIET) != 0
+        if skip_on and quiet and s.moved[a] < it - 1 and (b < 0 or s.moved[b] < it - 1):
+            ti.atomic_add(s.si[N_QUIET], 1)
+        else:
+            two = (fl & UL_TWO) != 0 and k + 1 < s.cn[a]
             va, wa, vpa, wpa = body_velocity(m, s, a, rd)
-            k = 0
-            while k < nc:
-                two = ti.cast(s.cf[a, k][FR], ti.i32) == 2 and k + 1 < nc
-                solve_unit(m, s, a, k, two, first, rd, wr, va, wa, vpa, wpa)
-                k += 2 if two else 1
+            now = solve_unit(m, s, a, b, k, two, first, it, rd, wr, va, wa, vpa, wpa)
+            q = UL_QUIET
+            if now:
+                q = 0
+            s.ul[u][UL_FL] = (fl & UL_TWO) | q
 
 
 @ti.func

@@ -46,6 +46,9 @@ NCX, NCY, KH, HAS_HULL, SKIP_STILL, VERTICAL = 0, 1, 2, 3, 4, 5
 N_GI = 8
 # ---- state int slots (s.si) ----------------------------------------------------------------
 N_LIVE, N_OVERFLOW, N_FLAG, N_NAN, MODE, N_CRUSH, N_REBUILD, N_PAIR_OVF = range(8)
+#: contact units the solve skipped as quiet this period (see :func:`.contact.solve_pass`);
+#: contact units listed this step (``s.ul``)
+N_QUIET, N_UNITS = 8, 9
 N_SI = 10
 MODE_TOWING, MODE_DYNAMIC = 0, 1
 # ---- state diagnostics (s.sd, reset per advance) -------------------------------------------
@@ -81,6 +84,12 @@ NCF = 26
 #: accumulated normal, two friction and the pseudo impulses, then their last-pass increments
 LN, LT, LT2, LP, DN, DTG, DTG2, DP = range(8)
 NCI = 8
+# ---- contact units (s.ul[u] int vector, listed by the narrow phase) ----------------------
+#: a unit is a single contact point or a two-point manifold: the floe, its (first) slot, the
+#: other body and flags: UL_TWO (the first of a manifold), UL_QUIET (no impulse of the unit
+#: changed in the last pass)
+UL_A, UL_K, UL_B, UL_FL = range(4)
+UL_TWO, UL_QUIET = 1, 2
 # ---- body block (s.bk[b] vector, written by the prediction every step) --------------------
 #: predicted velocity (vx, vy, vz) and angular rate (wx, wy, wz) of a floe before the contact
 #: impulses: one vector per body, so the solve reads a body in one cache line instead of one
@@ -237,6 +246,30 @@ def add_impulse(s: ti.template(), buf, b, J, L, Jp, Lp, sign: ti.template()):
             ti.atomic_add(s.P[buf, b, QPZ_], sign * to_fix(Jp[2]))
             ti.atomic_add(s.P[buf, b, QLX_], sign * to_fix(Lp[0]))
             ti.atomic_add(s.P[buf, b, QLY_], sign * to_fix(Lp[1]))
+
+
+@ti.func
+def add_impulse_pair(s: ti.template(), buf, b, J, L, Jp, Lp, J2, L2, Jp2, Lp2,
+                     sign: ti.template()):
+    """:func:`add_impulse` of two impulse sets, each rounded to fixed point on its own and
+    the integers added: the contact solve adds a unit's increments of the previous pass and
+    of this one like this, so that each buffer's totals are exactly the other's plus one
+    pass of rounded increments (what makes the solve's quiet-unit skip exact)."""
+    if b >= 0:
+        ti.atomic_add(s.P[buf, b, PX_], sign * (to_fix(J[0]) + to_fix(J2[0])))
+        ti.atomic_add(s.P[buf, b, PY_], sign * (to_fix(J[1]) + to_fix(J2[1])))
+        ti.atomic_add(s.P[buf, b, LZ_], sign * (to_fix(L[2]) + to_fix(L2[2])))
+        ti.atomic_add(s.P[buf, b, PZ_], sign * (to_fix(J[2]) + to_fix(J2[2])))
+        ti.atomic_add(s.P[buf, b, LX_], sign * (to_fix(L[0]) + to_fix(L2[0])))
+        ti.atomic_add(s.P[buf, b, LY_], sign * (to_fix(L[1]) + to_fix(L2[1])))
+        if (Jp[0] != 0.0 or Jp[1] != 0.0 or Jp[2] != 0.0 or Jp2[0] != 0.0 or Jp2[1] != 0.0
+                or Jp2[2] != 0.0):
+            ti.atomic_add(s.P[buf, b, QX_], sign * (to_fix(Jp[0]) + to_fix(Jp2[0])))
+            ti.atomic_add(s.P[buf, b, QY_], sign * (to_fix(Jp[1]) + to_fix(Jp2[1])))
+            ti.atomic_add(s.P[buf, b, QZ_], sign * (to_fix(Lp[2]) + to_fix(Lp2[2])))
+            ti.atomic_add(s.P[buf, b, QPZ_], sign * (to_fix(Jp[2]) + to_fix(Jp2[2])))
+            ti.atomic_add(s.P[buf, b, QLX_], sign * (to_fix(Lp[0]) + to_fix(Lp2[0])))
+            ti.atomic_add(s.P[buf, b, QLY_], sign * (to_fix(Lp[1]) + to_fix(Lp2[1])))
 
 
 @ti.func

@@ -4,7 +4,7 @@ Reads: ``m`` (floe polygons, hull planes and corners, materials), ``s.x, s.psi, 
 (poses), the neighbour lists ``s.pl`` and the grid (broad phase), the predicted velocities
 ``s.bk`` (the vessel's ``s.v0, s.w0``), last step's contact impulses ``s.pk, s.pw`` (warm start).
 Writes: world geometry ``s.wv, s.wn, s.hn3w, s.hcw``; the contacts of each floe ``s.cf, s.ci,
-s.cb, s.ck, s.cn``; the warm-start impulses into buffer 1 of ``s.P``; ``s.ninc`` (contacts per body,
+s.cb, s.ck, s.cn``; the warm-start impulses into both buffers of ``s.P``; ``s.ninc`` (contacts per body,
 for mass splitting); the pair cache ``s.pe, s.ps``; diagnostics ``s.sd[MAX_PEN]``.
 
 Geometry
@@ -82,6 +82,7 @@ from .layout import (
     N_OVERFLOW,
     N_PAIR_OVF,
     N_REBUILD,
+    N_UNITS,
     NCF,
     NCX,
     NCY,
@@ -108,6 +109,7 @@ from .layout import (
     TANK_W,
     TGT,
     THICK,
+    UL_TWO,
     Z_EQ,
     add_impulse,
     body_origin,
@@ -411,14 +413,20 @@ def write_contact(m: ti.template(), s: ti.template(), a, b, n, p, sep, length, n
                     wt2 = w2[2] * sc
         s.ck[a, k] = key
         s.cf[a, k] = rec
-        s.ci[a, k] = ti.Vector([wn, wt, wt2, 0.0, wn, wt, wt2, 0.0])
+        if role > 0:  # a single point, or the first of a manifold: a unit of the solve
+            u = ti.atomic_add(s.si[N_UNITS], 1)
+            s.ul[u] = ti.Vector([a, k, b, UL_TWO if role == 2 else 0])
+        s.ci[a, k] = ti.Vector([wn, wt, wt2, 0.0, 0.0, 0.0, 0.0, 0.0])
         if wn != 0.0 or wt != 0.0 or wt2 != 0.0:
+            # into both buffers: the solve's first pass then adds only its own increments
+            # (each buffer is the other plus one pass of rounded increments, see .contact)
             t1, t2 = tangent_basis(n)
             Jn = wn * n
             Jt = wt * t1 + wt2 * t2
             z3 = ti.Vector([0.0, 0.0, 0.0])
-            add_impulse(s, 1, a, Jn + Jt, ra.cross(Jn) + fa.cross(Jt), z3, z3, 1)
-            add_impulse(s, 1, b, Jn + Jt, rb.cross(Jn) + fb.cross(Jt), z3, z3, -1)
+            for buf in range(2):
+                add_impulse(s, buf, a, Jn + Jt, ra.cross(Jn) + fa.cross(Jt), z3, z3, 1)
+                add_impulse(s, buf, b, Jn + Jt, rb.cross(Jn) + fb.cross(Jt), z3, z3, -1)
         ti.atomic_add(s.ninc[a], 1)
         if b >= 0:
             ti.atomic_add(s.ninc[b], 1)

@@ -37,6 +37,7 @@ from .layout import (
     N_FLAG,
     N_HACC,
     N_OVERFLOW,
+    N_QUIET,
     N_SD,
     N_SI,
     R_HACC,
@@ -172,6 +173,7 @@ def k_begin_period(s: ti.template(), tau_x: float, tau_y: float, tau_n: float, t
         s.sd[q] = 0.0
     s.si[N_CRUSH] = 0
     s.si[N_OVERFLOW] = 0
+    s.si[N_QUIET] = 0
 
 
 @ti.func

@@ -72,6 +72,7 @@ def vessel_predict(m: ti.template(), s: ti.template()):
         s.P[0, H, q] = 0
         s.P[1, H, q] = 0
     s.ninc[H] = 0
+    s.moved[H] = -1
     s.uacc[None] = 0
     hull_world(m, s)
     psi = s.psi[H]

@@ -167,19 +167,26 @@ def _stirred_run(skip_still, steps=150):
     n = f.n_floes
     tank.set_floe_velocity(rng.normal(0, 0.05, (n, 2)), rng.normal(0, 0.3, n))
     res = tank.advance(steps * tank.solver.dt)
+    quiet = int(tank.s.si[K.N_QUIET])  # contact units the solve skipped in that period
     snap = tank.snapshot()
     tank.close()
-    return snap, res
+    return snap, res, quiet
 
 
 def test_motion_bound_skip_is_exact_in_a_moving_field():
     """Every floe translating and spinning in a packed field: pairs skipped on the motion
     bound (separation at the last test minus the largest possible approach since) are exactly
-    the pairs the full test would have found separated, so the run equals the run without
-    any shortcut bit for bit. A too-optimistic bound would miss a contact and change it."""
-    s1, r1 = _stirred_run(True)
-    s2, r2 = _stirred_run(False)
+    the pairs the full test would have found separated, and contact units skipped as quiet in
+    the solve (no impulse of theirs and no velocity of their bodies changed in the previous
+    pass) are exactly those whose update would have changed nothing, so the run equals the
+    run without any shortcut bit for bit. A too-optimistic bound would miss a contact, and a
+    quiet unit skipped wrongly would keep an impulse the full solve changes."""
+    s1, r1, q1 = _stirred_run(True)
+    s2, r2, q2 = _stirred_run(False)
     assert r1.kinetic_energy_ice > 0.0
+    # the quiet skip did apply (many of a moving field's contacts are speculative ones that
+    # carry no impulse), and only with the shortcuts on
+    assert q1 > 10_000 and q2 == 0  # 86 921 of them when this was written
     for k in ("position_t", "angle", "velocity_t", "omega", "heave", "roll", "pitch"):
         assert np.array_equal(s1[k], s2[k]), k
     assert r1.max_penetration == r2.max_penetration
