@@ -225,8 +225,6 @@ class State:
         self.ctrl = ti.field(float, shape=K.N_CTRL)
         self.hacc = ti.field(float, shape=K.N_HACC)
         self.ke_fix = ti.field(ti.i64, shape=())
-        #: what :meth:`IceTank.advance` reports, packed by ``k_report`` (one read per period)
-        self.rep = ti.field(ti.f64, shape=K.N_REP)
         self.flag_id = ti.field(ti.i32, shape=max(int(max_flags), 1))
         self.flag_f = ti.Vector.field(K.NFL, float, shape=max(int(max_flags), 1))
 

@@ -690,8 +690,8 @@ class IceTank:
         self._run_steps(n_steps)
         ti.sync()
         wall = time.perf_counter() - t0
-        K.k_report(self.m, s)
-        rp = s.rep.to_numpy()
+        rp = np.empty(K.N_REP, dtype=np.float64)
+        K.k_report(self.m, s, self.execution != "gpu", rp)
         hacc = rp[K.R_HACC:K.R_HACC + K.N_HACC]
         si = rp[K.R_SI:K.R_SI + K.N_SI].astype(np.int64)
         sd = rp[K.R_SD:K.R_SD + K.N_SD]

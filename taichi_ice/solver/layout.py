@@ -62,7 +62,7 @@ N_CTRL = 8
 #: waterline; H_UNDER: area of ice (m^2) touching the hull bottom, summed over the steps
 H_ICE, H_ABS, H_HYD, H_CAR, H_NSTEP, H_NUPREV, H_VERT, H_UNDER = 0, 3, 6, 9, 12, 13, 16, 19
 N_HACC = 20
-# ---- period report (s.rep, written by k_report) ----------------------------------------
+# ---- period report (the host's array, written by k_report) ------------------------------
 R_HACC = 0
 R_SI = R_HACC + N_HACC
 R_SD = R_SI + N_SI

@@ -158,29 +158,33 @@ def k_integrate(m: ti.template(), s: ti.template(), parity: ti.i32, serial: ti.t
 @ti.kernel
 def k_begin_period(s: ti.template(), tau_x: float, tau_y: float, tau_n: float, tow_x: float,
                    tow_y: float, tow_r: float):
-    """Set the period's vessel inputs and clear the per-period accumulators (one launch)."""
-    s.ctrl[TAU_X] = tau_x
-    s.ctrl[TAU_Y] = tau_y
-    s.ctrl[TAU_N] = tau_n
-    s.ctrl[TOW_X] = tow_x
-    s.ctrl[TOW_Y] = tow_y
-    s.ctrl[TOW_R] = tow_r
-    for q in range(H_NUPREV):
-        s.hacc[q] = 0.0
-    for q in range(H_VERT, H_UNDER + 1):
-        s.hacc[q] = 0.0
-    for q in range(N_SD):
-        s.sd[q] = 0.0
-    s.si[N_CRUSH] = 0
-    s.si[N_OVERFLOW] = 0
-    s.si[N_QUIET] = 0
+    """Set the period's vessel inputs and clear the per-period accumulators (one launch and
+    one serial task: a parallel loop per line would cost a thread-pool round trip each)."""
+    ti.loop_config(serialize=True)
+    for _ in range(1):
+        s.ctrl[TAU_X] = tau_x
+        s.ctrl[TAU_Y] = tau_y
+        s.ctrl[TAU_N] = tau_n
+        s.ctrl[TOW_X] = tow_x
+        s.ctrl[TOW_Y] = tow_y
+        s.ctrl[TOW_R] = tow_r
+        for q in range(H_NUPREV):
+            s.hacc[q] = 0.0
+        for q in range(H_VERT, H_UNDER + 1):
+            s.hacc[q] = 0.0
+        for q in range(N_SD):
+            s.sd[q] = 0.0
+        s.si[N_CRUSH] = 0
+        s.si[N_OVERFLOW] = 0
+        s.si[N_QUIET] = 0
 
 
 @ti.func
-def kinetic_energy_fix(m: ti.template(), s: ti.template()):
+def kinetic_energy_fix(m: ti.template(), s: ti.template(), serial: ti.template()):
     """Kinetic energy of the live floes (6 DOF) into ``s.ke_fix`` (int64, KE_FIX units per
     J): a fixed-point reduction, so the sum does not depend on the order of the threads."""
     s.ke_fix[None] = 0
+    ti.loop_config(serialize=serial)
     for a in range(s.si[0]):
         v = s.v[a]
         wh = s.wh[a]
@@ -190,31 +194,34 @@ def kinetic_energy_fix(m: ti.template(), s: ti.template()):
 
 
 @ti.kernel
-def k_report(m: ti.template(), s: ti.template()):
-    """Pack what a period reports into ``s.rep`` (one launch and one read)."""
-    kinetic_energy_fix(m, s)
-    for q in range(N_HACC):
-        s.rep[R_HACC + q] = ti.cast(s.hacc[q], ti.f64)
-    for q in range(N_SI):
-        s.rep[R_SI + q] = ti.cast(s.si[q], ti.f64)
-    for q in range(N_SD):
-        s.rep[R_SD + q] = ti.cast(s.sd[q], ti.f64)
+def k_report(m: ti.template(), s: ti.template(), serial: ti.template(),
+             out: ti.types.ndarray(dtype=ti.f64, ndim=1)):
+    """Pack what a period reports into ``out`` (``N_REP`` float64, layout ``R_HACC ..``): one
+    launch writing straight into the host's array. ``serial``: the floe loop on one thread
+    (CPU; a period's report is small next to a thread-pool round trip)."""
+    kinetic_energy_fix(m, s, serial)
     ti.loop_config(serialize=True)
     for _ in range(1):
+        for q in range(N_HACC):
+            out[R_HACC + q] = ti.cast(s.hacc[q], ti.f64)
+        for q in range(N_SI):
+            out[R_SI + q] = ti.cast(s.si[q], ti.f64)
+        for q in range(N_SD):
+            out[R_SD + q] = ti.cast(s.sd[q], ti.f64)
         H = s.hull_index
-        s.rep[R_X] = ti.cast(s.x[H][0], ti.f64)
-        s.rep[R_Y] = ti.cast(s.x[H][1], ti.f64)
-        s.rep[R_PSI] = ti.cast(s.psi[H], ti.f64)
-        s.rep[R_VX] = ti.cast(s.v[H][0], ti.f64)
-        s.rep[R_VY] = ti.cast(s.v[H][1], ti.f64)
-        s.rep[R_W] = ti.cast(s.w[H], ti.f64)
-        s.rep[R_KE] = ti.cast(s.ke_fix[None], ti.f64) / KE_FIX
+        out[R_X] = ti.cast(s.x[H][0], ti.f64)
+        out[R_Y] = ti.cast(s.x[H][1], ti.f64)
+        out[R_PSI] = ti.cast(s.psi[H], ti.f64)
+        out[R_VX] = ti.cast(s.v[H][0], ti.f64)
+        out[R_VY] = ti.cast(s.v[H][1], ti.f64)
+        out[R_W] = ti.cast(s.w[H], ti.f64)
+        out[R_KE] = ti.cast(s.ke_fix[None], ti.f64) / KE_FIX
 
 
 @ti.kernel
 def k_kinetic_energy(m: ti.template(), s: ti.template()) -> ti.f64:
     """Kinetic energy of the live floes (J), fixed-point reduction (deterministic)."""
-    kinetic_energy_fix(m, s)
+    kinetic_energy_fix(m, s, False)
     return ti.cast(s.ke_fix[None], ti.f64) / KE_FIX
 
 
