@@ -1,7 +1,8 @@
 """Phase: contact solve (velocity level, nonsmooth, Jacobi with mass splitting), in 3-D.
 
-Reads: the contact units ``s.ul`` and records ``s.cf`` (narrow phase), the body blocks ``s.bk`` (predicted
-velocities and mobilities) and the impulse totals of the read buffer of ``s.P``. Writes: the
+Reads: the contact units ``s.ul`` and records ``s.cf`` (narrow phase), the body blocks
+``s.bk`` (predicted velocities and mobilities) and the impulse totals of the read buffer of
+``s.P``. Writes: the
 contact impulses ``s.ci`` (accumulated and last-pass increments), the effective masses into
 ``s.cf`` (first pass), the increments into the write buffer of ``s.P``, the units' quiet
 flags and the bodies' ``s.moved``.
@@ -50,6 +51,7 @@ from .layout import (
     LP,
     LT,
     LT2,
+    MOVED_TAINT,
     MUS,
     N_QUIET,
     N_UNITS,
@@ -72,7 +74,7 @@ from .layout import (
     UL_K,
     UL_QUIET,
     UL_TWO,
-    add_impulse_pair,
+    add_impulse,
     body_eff_mass,
     body_velocity,
     point_velocity,
@@ -157,14 +159,14 @@ def solve_unit(m: ti.template(), s: ti.template(), a, b, k, two, first, it, rd, 
     friction rows) and ``k + 1`` (role 0) against the same body ``b``.
 
     Floe a's velocities ``va, wa`` and pseudo-velocities ``vpa, wpa`` from buffer ``rd`` are
-    given; body b's are read from buffer ``rd``, once for the unit. Each point has its own normal row and split row; the friction limit
-    is ``mu`` times the unit's normal impulse (for a manifold the first point's new one plus
-    the second's from the previous pass). The increments of the previous pass and of this
+    given; body b's are read from buffer ``rd``, once for the unit. Each point has its own
+    normal row and split row; the friction limit is ``mu`` times the unit's normal impulse
+    (for a manifold the first point's new one plus the second's from the previous pass).
+    The increments of the previous pass and of this
     one, of all the unit's points, are added to each body's totals in buffer ``wr`` in one
-    go (each pass's rounded to fixed point on its own, :func:`layout.add_impulse_pair`), and
-    a unit that changed an impulse marks both bodies moved in pass ``it`` (``s.moved``).
-    One inlined copy serves both kinds of unit (compile time). Returns whether an impulse
-    changed."""
+    go (fixed point; that buffer holds the totals of two passes ago), and a unit that
+    changed an impulse marks both bodies in ``s.moved`` (:func:`solve_pass`). One inlined
+    copy serves both kinds of unit (compile time). Returns whether an impulse changed."""
     vb, wb, vpb, wpb = body_velocity(m, s, b, rd)
     rec1, n1, ra1, rb1, fa, fb, t1, t2, kn1, kt, kt2 = contact_rows(m, s, a, b, k, first)
     imp1 = s.ci[a, k]
@@ -203,37 +205,35 @@ def solve_unit(m: ti.template(), s: ti.template(), a, b, k, two, first, it, rd, 
                                            va, wa, vb, wb)
     s.ci[a, k] = ti.Vector([ln1, lt, lt2, lp1, dln1, dlt, dlt2, dlp1])
     now = dln1 != 0.0 or dln2 != 0.0 or dlt != 0.0 or dlt2 != 0.0 or dlp1 != 0.0 or dlp2 != 0.0
+    en1 = dln1 + imp1[DN]
+    en2 = dln2 + pn2
+    et = dlt + imp1[DTG]
+    et2 = dlt2 + imp1[DTG2]
+    ep1 = dlp1 + imp1[DP]
+    ep2 = dlp2 + pp2
     before = (imp1[DN] != 0.0 or pn2 != 0.0 or imp1[DTG] != 0.0 or imp1[DTG2] != 0.0
               or imp1[DP] != 0.0 or pp2 != 0.0)
     if now:
-        ti.atomic_max(s.moved[a], it)
+        # moved in this pass; "tainted" for the rest of the step when the previous pass's
+        # increments were not zero either (see solve_pass)
+        mark = it
+        if before:
+            mark = MOVED_TAINT
+        ti.atomic_max(s.moved[a], mark)
         if b >= 0:
-            ti.atomic_max(s.moved[b], it)
+            ti.atomic_max(s.moved[b], mark)
     if now or before:
-        # this pass's increments ...
-        Jn1 = dln1 * n1
-        Jn2 = dln2 * n2
-        Jt = dlt * t1 + dlt2 * t2
-        Jp1 = dlp1 * n1
-        Jp2 = dlp2 * n2
-        # ... and the previous pass's (the write buffer holds the totals of two passes ago)
-        Kn1 = imp1[DN] * n1
-        Kn2 = pn2 * n2
-        Kt = imp1[DTG] * t1 + imp1[DTG2] * t2
-        Kp1 = imp1[DP] * n1
-        Kp2 = pp2 * n2
+        Jn1 = en1 * n1
+        Jn2 = en2 * n2
+        Jt = et * t1 + et2 * t2
+        Jp1 = ep1 * n1
+        Jp2 = ep2 * n2
         J = Jn1 + Jn2 + Jt
         Jp = Jp1 + Jp2
-        Q = Kn1 + Kn2 + Kt
-        Qp = Kp1 + Kp2
-        add_impulse_pair(s, wr, a, J, ra1.cross(Jn1) + ra2.cross(Jn2) + fa.cross(Jt), Jp,
-                         ra1.cross(Jp1) + ra2.cross(Jp2), Q,
-                         ra1.cross(Kn1) + ra2.cross(Kn2) + fa.cross(Kt), Qp,
-                         ra1.cross(Kp1) + ra2.cross(Kp2), 1)
-        add_impulse_pair(s, wr, b, J, rb1.cross(Jn1) + rb2.cross(Jn2) + fb.cross(Jt), Jp,
-                         rb1.cross(Jp1) + rb2.cross(Jp2), Q,
-                         rb1.cross(Kn1) + rb2.cross(Kn2) + fb.cross(Kt), Qp,
-                         rb1.cross(Kp1) + rb2.cross(Kp2), -1)
+        add_impulse(s, wr, a, J, ra1.cross(Jn1) + ra2.cross(Jn2) + fa.cross(Jt), Jp,
+                    ra1.cross(Jp1) + ra2.cross(Jp2), 1)
+        add_impulse(s, wr, b, J, rb1.cross(Jn1) + rb2.cross(Jn2) + fb.cross(Jt), Jp,
+                    rb1.cross(Jp1) + rb2.cross(Jp2), -1)
     return now
 
 
@@ -244,14 +244,23 @@ def solve_pass(m: ti.template(), s: ti.template(), it, serial: ti.template()):
 
     The units are those the narrow phase listed this step in ``s.ul`` (:data:`layout.UL_A`
     ..: the floe, its slot, the other body, the flags), 16 bytes each, so a pass streams the
-    list and touches a contact's record only when it solves it. From the second pass on a
-    *quiet* unit is skipped: none of its impulses changed in the previous pass (flag
-    :data:`layout.UL_QUIET`) and neither body's totals did (``s.moved`` of both bodies below
-    ``it - 1``). Its inputs (its impulses, both bodies' velocities) are then bit-for-bit those
-    of the previous pass, which left every impulse unchanged, so this pass would too:
-    skipping it is exact, and the result is the one of solving every unit in every pass
-    (``s.moved`` only grows within a step, so a value written concurrently in this pass can
-    only prevent a skip; the order of the list does not matter, every sum is fixed point)."""
+    list and touches a contact's record only when it solves it.
+
+    From the second pass on a *quiet* unit is skipped, exactly. Write ``T_j`` for a body's
+    totals after pass ``j`` and ``d_j`` for a unit's increments in pass ``j``. Pass ``j``
+    adds ``fix(d_{j-1} + d_j)`` to ``T_{j-2}``; both buffers start from the same warm start,
+    and ``fix(d_{j-1} + d_j) = fix(d_{j-1}) + fix(d_j)`` whenever one of the two is zero, so
+    ``T_j = T_{j-1} + sum fix(d_j)`` holds for a body until a unit touching it has two
+    nonzero increments in a row (then ``s.moved`` of both bodies is set to
+    :data:`layout.MOVED_TAINT` for the rest of the step; otherwise to the last pass in which
+    a unit touching it changed). A unit is skipped in pass ``it`` when none of its impulses
+    changed in pass ``it - 1`` (flag :data:`layout.UL_QUIET`) and ``s.moved`` of both bodies
+    is below ``it - 1``: its inputs (its impulses, both bodies' velocities) are then
+    bit-for-bit those of pass ``it - 1``, which left every impulse unchanged, so this pass
+    would too, and it would add ``fix(0 + 0) = 0``. The result is the one of solving every
+    unit in every pass. ``s.moved`` only grows within a step, so a value written
+    concurrently in this pass can only prevent a skip, and the order of the list does not
+    matter (every sum is fixed point)."""
     first = it == 0
     rd = (it + 1) % 2
     wr = it % 2

@@ -90,6 +90,9 @@ NCI = 8
 #: changed in the last pass)
 UL_A, UL_K, UL_B, UL_FL = range(4)
 UL_TWO, UL_QUIET = 1, 2
+#: ``s.moved`` of a body whose two impulse buffers may differ by more than one pass of
+#: increments this step (no quiet skip for its units until the next step)
+MOVED_TAINT = 1 << 20
 # ---- body block (s.bk[b] vector, written by the prediction every step) --------------------
 #: predicted velocity (vx, vy, vz) and angular rate (wx, wy, wz) of a floe before the contact
 #: impulses: one vector per body, so the solve reads a body in one cache line instead of one
@@ -246,30 +249,6 @@ def add_impulse(s: ti.template(), buf, b, J, L, Jp, Lp, sign: ti.template()):
             ti.atomic_add(s.P[buf, b, QPZ_], sign * to_fix(Jp[2]))
             ti.atomic_add(s.P[buf, b, QLX_], sign * to_fix(Lp[0]))
             ti.atomic_add(s.P[buf, b, QLY_], sign * to_fix(Lp[1]))
-
-
-@ti.func
-def add_impulse_pair(s: ti.template(), buf, b, J, L, Jp, Lp, J2, L2, Jp2, Lp2,
-                     sign: ti.template()):
-    """:func:`add_impulse` of two impulse sets, each rounded to fixed point on its own and
-    the integers added: the contact solve adds a unit's increments of the previous pass and
-    of this one like this, so that each buffer's totals are exactly the other's plus one
-    pass of rounded increments (what makes the solve's quiet-unit skip exact)."""
-    if b >= 0:
-        ti.atomic_add(s.P[buf, b, PX_], sign * (to_fix(J[0]) + to_fix(J2[0])))
-        ti.atomic_add(s.P[buf, b, PY_], sign * (to_fix(J[1]) + to_fix(J2[1])))
-        ti.atomic_add(s.P[buf, b, LZ_], sign * (to_fix(L[2]) + to_fix(L2[2])))
-        ti.atomic_add(s.P[buf, b, PZ_], sign * (to_fix(J[2]) + to_fix(J2[2])))
-        ti.atomic_add(s.P[buf, b, LX_], sign * (to_fix(L[0]) + to_fix(L2[0])))
-        ti.atomic_add(s.P[buf, b, LY_], sign * (to_fix(L[1]) + to_fix(L2[1])))
-        if (Jp[0] != 0.0 or Jp[1] != 0.0 or Jp[2] != 0.0 or Jp2[0] != 0.0 or Jp2[1] != 0.0
-                or Jp2[2] != 0.0):
-            ti.atomic_add(s.P[buf, b, QX_], sign * (to_fix(Jp[0]) + to_fix(Jp2[0])))
-            ti.atomic_add(s.P[buf, b, QY_], sign * (to_fix(Jp[1]) + to_fix(Jp2[1])))
-            ti.atomic_add(s.P[buf, b, QZ_], sign * (to_fix(Lp[2]) + to_fix(Lp2[2])))
-            ti.atomic_add(s.P[buf, b, QPZ_], sign * (to_fix(Jp[2]) + to_fix(Jp2[2])))
-            ti.atomic_add(s.P[buf, b, QLX_], sign * (to_fix(Lp[0]) + to_fix(Lp2[0])))
-            ti.atomic_add(s.P[buf, b, QLY_], sign * (to_fix(Lp[1]) + to_fix(Lp2[1])))
 
 
 @ti.func

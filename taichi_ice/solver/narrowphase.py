@@ -4,8 +4,9 @@ Reads: ``m`` (floe polygons, hull planes and corners, materials), ``s.x, s.psi, 
 (poses), the neighbour lists ``s.pl`` and the grid (broad phase), the predicted velocities
 ``s.bk`` (the vessel's ``s.v0, s.w0``), last step's contact impulses ``s.pk, s.pw`` (warm start).
 Writes: world geometry ``s.wv, s.wn, s.hn3w, s.hcw``; the contacts of each floe ``s.cf, s.ci,
-s.cb, s.ck, s.cn``; the warm-start impulses into both buffers of ``s.P``; ``s.ninc`` (contacts per body,
-for mass splitting); the pair cache ``s.pe, s.ps``; diagnostics ``s.sd[MAX_PEN]``.
+s.cb, s.ck, s.cn`` and the solve's unit list ``s.ul``; the warm-start impulses into both
+buffers of ``s.P``; ``s.ninc`` (contacts per body, for mass splitting); the pair cache
+``s.pe, s.ps``; diagnostics ``s.sd[MAX_PEN]``.
 
 Geometry
 --------
@@ -419,7 +420,7 @@ def write_contact(m: ti.template(), s: ti.template(), a, b, n, p, sep, length, n
         s.ci[a, k] = ti.Vector([wn, wt, wt2, 0.0, 0.0, 0.0, 0.0, 0.0])
         if wn != 0.0 or wt != 0.0 or wt2 != 0.0:
             # into both buffers: the solve's first pass then adds only its own increments
-            # (each buffer is the other plus one pass of rounded increments, see .contact)
+            # (the two buffers start equal, what its quiet-unit skip needs; see .contact)
             t1, t2 = tangent_basis(n)
             Jn = wn * n
             Jt = wt * t1 + wt2 * t2
