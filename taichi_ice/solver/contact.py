@@ -30,6 +30,12 @@ fixed point, so the result does not depend on the order of the threads.
 import taichi as ti
 
 from .layout import (
+    AAX,
+    AAY,
+    AAZ,
+    ABX,
+    ABY,
+    ABZ,
     BETA,
     CAP,
     DN,
@@ -58,12 +64,6 @@ from .layout import (
     NX,
     NY,
     NZ,
-    RAX,
-    RAY,
-    RAZ,
-    RBX,
-    RBY,
-    RBZ,
     SEP,
     SKIP_STILL,
     SLOP,
@@ -76,6 +76,7 @@ from .layout import (
     UL_TWO,
     add_impulse,
     body_eff_mass,
+    body_eff_mass_rn,
     body_velocity,
     point_velocity,
     tangent_basis,
@@ -98,8 +99,8 @@ def contact_rows(m: ti.template(), s: ti.template(), a, b, k, first):
     (computed, and stored in the record, in the first pass of a step)."""
     rec = s.cf[a, k]
     n = ti.Vector([rec[NX], rec[NY], rec[NZ]])
-    ra = ti.Vector([rec[RAX], rec[RAY], rec[RAZ]])
-    rb = ti.Vector([rec[RBX], rec[RBY], rec[RBZ]])
+    an = ti.Vector([rec[AAX], rec[AAY], rec[AAZ]])
+    bn = ti.Vector([rec[ABX], rec[ABY], rec[ABZ]])
     fa = ti.Vector([rec[FAX], rec[FAY], rec[FAZ]])
     fb = ti.Vector([rec[FBX], rec[FBY], rec[FBZ]])
     t1, t2 = tangent_basis(n)
@@ -107,27 +108,28 @@ def contact_rows(m: ti.template(), s: ti.template(), a, b, k, first):
     kt = rec[KT]
     kt2 = rec[KT2]
     if first:
-        kn = safe_inv(body_eff_mass(m, s, a, ra, n) + body_eff_mass(m, s, b, rb, n))
+        kn = safe_inv(body_eff_mass_rn(m, s, a, n, an) + body_eff_mass_rn(m, s, b, n, bn))
         kt = safe_inv(body_eff_mass(m, s, a, fa, t1) + body_eff_mass(m, s, b, fb, t1))
         kt2 = safe_inv(body_eff_mass(m, s, a, fa, t2) + body_eff_mass(m, s, b, fb, t2))
         s.cf[a, k][KN] = kn
         s.cf[a, k][KT] = kt
         s.cf[a, k][KT2] = kt2
-    return rec, n, ra, rb, fa, fb, t1, t2, kn, kt, kt2
+    return rec, n, an, bn, fa, fb, t1, t2, kn, kt, kt2
 
 
 @ti.func
-def normal_and_split(m: ti.template(), rec, imp, n, ra, rb, kn, va, wa, vpa, wpa, vb, wb, vpb,
+def normal_and_split(m: ti.template(), rec, imp, n, an, bn, kn, va, wa, vpa, wpa, vb, wb, vpb,
                      wpb):
-    """The normal row (crushing cap) and the split-impulse row of one contact point: the new
-    accumulated impulses and their increments ``ln, dln, lp, dlp``."""
-    dv = point_velocity(va, wa, ra) - point_velocity(vb, wb, rb)
-    dvp = point_velocity(vpa, wpa, ra) - point_velocity(vpb, wpb, rb)
+    """The normal row (crushing cap) and the split-impulse row of one contact point (angular
+    parts ``an = r_a x n``, ``bn = r_b x n``): the new accumulated impulses and their
+    increments ``ln, dln, lp, dlp``."""
+    vn = n.dot(va - vb) + wa.dot(an) - wb.dot(bn)
+    vpn = n.dot(vpa - vpb) + wpa.dot(an) - wpb.dot(bn)
     ln_old = imp[LN]
-    ln = ti.min(ti.max(ln_old - (n.dot(dv) - rec[TGT]) * kn, 0.0), rec[CAP])
+    ln = ti.min(ti.max(ln_old - (vn - rec[TGT]) * kn, 0.0), rec[CAP])
     tgt_p = m.prm[BETA] * ti.max(-rec[SEP] - m.prm[SLOP], 0.0) / m.prm[DT]
     lp_old = imp[LP]
-    lp = ti.max(lp_old - (n.dot(dvp) - tgt_p) * kn, 0.0)
+    lp = ti.max(lp_old - (vpn - tgt_p) * kn, 0.0)
     return ln, ln - ln_old, lp, lp - lp_old
 
 
@@ -168,14 +170,14 @@ def solve_unit(m: ti.template(), s: ti.template(), a, b, k, two, first, it, rd, 
     changed an impulse marks both bodies in ``s.moved`` (:func:`solve_pass`). One inlined
     copy serves both kinds of unit (compile time). Returns whether an impulse changed."""
     vb, wb, vpb, wpb = body_velocity(m, s, b, rd)
-    rec1, n1, ra1, rb1, fa, fb, t1, t2, kn1, kt, kt2 = contact_rows(m, s, a, b, k, first)
+    rec1, n1, an1, bn1, fa, fb, t1, t2, kn1, kt, kt2 = contact_rows(m, s, a, b, k, first)
     imp1 = s.ci[a, k]
-    ln1, dln1, lp1, dlp1 = normal_and_split(m, rec1, imp1, n1, ra1, rb1, kn1, va, wa, vpa, wpa,
+    ln1, dln1, lp1, dlp1 = normal_and_split(m, rec1, imp1, n1, an1, bn1, kn1, va, wa, vpa, wpa,
                                             vb, wb, vpb, wpb)
     zero3 = ti.Vector([0.0, 0.0, 0.0])
     n2 = zero3
-    ra2 = zero3
-    rb2 = zero3
+    an2 = zero3
+    bn2 = zero3
     ln2_old = 0.0
     ln2 = 0.0
     dln2 = 0.0
@@ -184,14 +186,14 @@ def solve_unit(m: ti.template(), s: ti.template(), a, b, k, two, first, it, rd, 
     pn2 = 0.0
     pp2 = 0.0
     if two:
-        rec2, n2b, ra2b, rb2b, _fa2, _fb2, _t12, _t22, kn2, _kt2, _kt22 = contact_rows(
+        rec2, n2b, an2b, bn2b, _fa2, _fb2, _t12, _t22, kn2, _kt2, _kt22 = contact_rows(
             m, s, a, b, k + 1, first)
         imp2 = s.ci[a, k + 1]
         n2 = n2b
-        ra2 = ra2b
-        rb2 = rb2b
+        an2 = an2b
+        bn2 = bn2b
         ln2_old = imp2[LN]
-        ln2, dln2, lp2, dlp2 = normal_and_split(m, rec2, imp2, n2, ra2, rb2, kn2, va, wa, vpa,
+        ln2, dln2, lp2, dlp2 = normal_and_split(m, rec2, imp2, n2, an2, bn2, kn2, va, wa, vpa,
                                                 wpa, vb, wb, vpb, wpb)
         pn2 = imp2[DN]
         pp2 = imp2[DP]
@@ -226,14 +228,13 @@ def solve_unit(m: ti.template(), s: ti.template(), a, b, k, two, first, it, rd, 
         Jn1 = en1 * n1
         Jn2 = en2 * n2
         Jt = et * t1 + et2 * t2
-        Jp1 = ep1 * n1
-        Jp2 = ep2 * n2
         J = Jn1 + Jn2 + Jt
-        Jp = Jp1 + Jp2
-        add_impulse(s, wr, a, J, ra1.cross(Jn1) + ra2.cross(Jn2) + fa.cross(Jt), Jp,
-                    ra1.cross(Jp1) + ra2.cross(Jp2), 1)
-        add_impulse(s, wr, b, J, rb1.cross(Jn1) + rb2.cross(Jn2) + fb.cross(Jt), Jp,
-                    rb1.cross(Jp1) + rb2.cross(Jp2), -1)
+        Jp = ep1 * n1 + ep2 * n2
+        # angular impulses: r x (e n) = e (r x n) for the normal and split rows
+        add_impulse(s, wr, a, J, en1 * an1 + en2 * an2 + fa.cross(Jt), Jp,
+                    ep1 * an1 + ep2 * an2, 1)
+        add_impulse(s, wr, b, J, en1 * bn1 + en2 * bn2 + fb.cross(Jt), Jp,
+                    ep1 * bn1 + ep2 * bn2, -1)
     return now
 
 

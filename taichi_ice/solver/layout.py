@@ -73,10 +73,12 @@ PX_, PY_, LZ_, QX_, QY_, QZ_, PZ_, LX_, LY_, QPZ_, QLX_, QLY_ = range(12)
 N_P = 12
 # ---- contact record (s.cf[a, k] vector) ----------------------------------------------------
 #: what the solve reads (slots 0 .. 22; it writes only KN, KT, KT2, in its first pass): the
-#: 3-D normal, the offsets of the point and of the patch-friction point from each body's
-#: origin, separation, target normal velocity, crushing cap, friction coefficient, patch
-#: role and the three effective masses; then the 3-D point (diagnostics and breaking)
-NX, NY, NZ, RAX, RAY, RAZ, RBX, RBY, RBZ, FAX, FAY, FAZ, FBX, FBY, FBZ = range(15)
+#: 3-D normal ``n``, the angular parts of the normal row ``r_a x n`` and ``r_b x n`` (``r``:
+#: the point's offset from each body's origin; ``n . v_rel = n . (v_a - v_b) + w_a . (r_a x
+#: n) - w_b . (r_b x n)``), the offsets of the patch-friction point from each body's origin,
+#: separation, target normal velocity, crushing cap, friction coefficient, patch role and
+#: the three effective masses; then the 3-D point (diagnostics and breaking)
+NX, NY, NZ, AAX, AAY, AAZ, ABX, ABY, ABZ, FAX, FAY, FAZ, FBX, FBY, FBZ = range(15)
 SEP, TGT, CAP, MUS, FR, KN, KT, KT2 = range(15, 23)
 PX, PY, PZ = range(23, 26)
 NCF = 26
@@ -216,9 +218,14 @@ def point_velocity(v, w, r):
 def body_eff_mass(m: ti.template(), s: ti.template(), b, r, n):
     """``n^T M_b^-1 n + (r x n)^T I_b^-1 (r x n)`` times the body's mass-splitting count
     (3-D; the vessel contributes its planar mobility only)."""
+    return body_eff_mass_rn(m, s, b, n, r.cross(n))
+
+
+@ti.func
+def body_eff_mass_rn(m: ti.template(), s: ti.template(), b, n, rn):
+    """:func:`body_eff_mass` from the row's angular part ``rn = r x n``."""
     k = 0.0
     if b >= 0:
-        rn = r.cross(n)
         cnt = ti.cast(ti.max(s.ninc[b], 1), float)
         if b == s.hull_index:
             nh = ti.Vector([n[0], n[1]])

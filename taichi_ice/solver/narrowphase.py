@@ -54,6 +54,12 @@ Both are stored slot-major (see :func:`taichi_ice.model._slot_major`).
 import taichi as ti
 
 from .layout import (
+    AAX,
+    AAY,
+    AAZ,
+    ABX,
+    ABY,
+    ABZ,
     BIG,
     CAP,
     DT,
@@ -94,12 +100,6 @@ from .layout import (
     PX,
     PY,
     PZ,
-    RAX,
-    RAY,
-    RAZ,
-    RBX,
-    RBY,
-    RBZ,
     REST,
     REST_THR,
     SEP,
@@ -373,12 +373,14 @@ def write_contact(m: ti.template(), s: ti.template(), a, b, n, p, sep, length, n
         rec[NX] = n[0]
         rec[NY] = n[1]
         rec[NZ] = n[2]
-        rec[RAX] = ra[0]
-        rec[RAY] = ra[1]
-        rec[RAZ] = ra[2]
-        rec[RBX] = rb[0]
-        rec[RBY] = rb[1]
-        rec[RBZ] = rb[2]
+        an = ra.cross(n)
+        bn = rb.cross(n)
+        rec[AAX] = an[0]
+        rec[AAY] = an[1]
+        rec[AAZ] = an[2]
+        rec[ABX] = bn[0]
+        rec[ABY] = bn[1]
+        rec[ABZ] = bn[2]
         rec[SEP] = sep
         rec[TGT] = tgt
         rec[MUS] = mus
