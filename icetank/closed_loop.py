@@ -159,7 +159,8 @@ class ClosedLoop:
         snaps = SnapshotLog()
         next_snap = 0.0
         status, message = "complete", ""
-        bar = Progress(n * self.period, progress, desc=f"dp {sc.meta.name}")
+        t_start = self.t
+        bar = Progress(n * self.period, progress, desc=f"dp {sc.meta.name}", t_start=t_start)
         t_wall0 = time.perf_counter()
         ckpt = Checkpointer(checkpoint, sc.run.checkpoint_interval)
 
@@ -201,7 +202,7 @@ class ClosedLoop:
             t_stop = float(log.time[log.n - 1]) if log.n else 0.0
             message = f"interrupted by the user at t = {t_stop:.2f} s"
         wall = time.perf_counter() - t_wall0
-        rtf = self.t / wall if wall > 0 else float("nan")
+        rtf = (self.t - t_start) / wall if wall > 0 else float("nan")
         arrays = log.arrays()
         arrays["t"] = log.time[: log.n]
         if log.n:

@@ -17,10 +17,15 @@ def default_out(sc, suffix: str) -> Path:
 
 
 class Progress:
-    """A tqdm bar over simulated time with the real-time factor and a run-specific figure."""
+    """A tqdm bar over simulated time with the real-time factor and a run-specific figure.
 
-    def __init__(self, duration: float, enabled: bool = True, desc: str = "sim"):
+    ``t_start``: the simulated time the run starts from (a run continued on the same tank);
+    :meth:`update` takes the absolute time and shows the part of ``duration`` done."""
+
+    def __init__(self, duration: float, enabled: bool = True, desc: str = "sim",
+                 t_start: float = 0.0):
         self.duration = duration
+        self.t_start = t_start
         self.t0 = time.perf_counter()
         self.bar = tqdm(total=round(duration, 3), unit="s", desc=desc, file=sys.stderr,
                         disable=not enabled, dynamic_ncols=True,
@@ -30,6 +35,7 @@ class Progress:
 
     def update(self, t: float, **postfix) -> None:
         wall = time.perf_counter() - self.t0
+        t = min(t - self.t_start, self.duration)  # never past the bar's total
         rtf = t / wall if wall > 0 else float("nan")
         if t - self._last >= 0.5 or t >= self.duration - 1e-9:
             self.bar.update(round(t - self._last, 3))

@@ -137,6 +137,26 @@ def test_same_scenario_same_result():
         np.testing.assert_array_equal(runs[0][k].values, runs[1][k].values)
 
 
+def test_a_continued_run_shows_its_own_progress(capsys):
+    """``run`` called again on the same loop continues from where the first run stopped: the
+    progress bar counts that run's simulated time (it once crashed at its last update, past
+    its total, and lost the run) and the real-time factor is that run's."""
+    sc = load_scenario(DATA / "case1.toml", SMALL_DP + ["run.duration=1.0"])
+    loop = ClosedLoop(sc)
+    try:
+        loop.run(progress=False)
+        t1 = loop.t
+        ds, summary, status = loop.run(duration=1.0, progress=True)
+    finally:
+        loop.close()
+    assert status == "complete"
+    assert ds["time"].values[0] == pytest.approx(t1 + sc.control.period)
+    assert ds["time"].values[-1] == pytest.approx(t1 + 1.0)
+    # simulated seconds of this run per wall second of this run
+    assert summary["realtime_factor"] == pytest.approx(1.0 / summary["wall_s"], rel=1e-6)
+    assert "1.0/1.0 s sim" in capsys.readouterr().err
+
+
 def test_drift_path_leaving_the_tank_is_a_clear_error():
     from icetank.scenario import ScenarioError
 
