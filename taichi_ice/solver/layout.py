@@ -259,6 +259,22 @@ def add_impulse(s: ti.template(), buf, b, J, L, Jp, Lp, sign: ti.template()):
 
 
 @ti.func
+def add_warm_start(s: ti.template(), b, J, L, sign: ti.template()):
+    """Add ``sign`` times the warm-start impulse ``J`` (angular ``L``) to both buffers of body
+    ``b``'s totals (rounded once; no pseudo part; no-op for walls, b < 0)."""
+    if b >= 0:
+        q = ti.Vector([to_fix(J[0]), to_fix(J[1]), to_fix(L[2]), to_fix(J[2]), to_fix(L[0]),
+                       to_fix(L[1])]) * sign
+        for buf in ti.static(range(2)):
+            ti.atomic_add(s.P[buf, b, PX_], q[0])
+            ti.atomic_add(s.P[buf, b, PY_], q[1])
+            ti.atomic_add(s.P[buf, b, LZ_], q[2])
+            ti.atomic_add(s.P[buf, b, PZ_], q[3])
+            ti.atomic_add(s.P[buf, b, LX_], q[4])
+            ti.atomic_add(s.P[buf, b, LY_], q[5])
+
+
+@ti.func
 def predicted_motion(m: ti.template(), s: ti.template(), b):
     """Predicted velocity and angular rate (3-D, before the contact impulses) of body b."""
     v = ti.Vector([0.0, 0.0, 0.0])

@@ -112,7 +112,7 @@ from .layout import (
     THICK,
     UL_TWO,
     Z_EQ,
-    add_impulse,
+    add_warm_start,
     body_origin,
     plane_gradient,
     point_velocity,
@@ -426,10 +426,8 @@ def write_contact(m: ti.template(), s: ti.template(), a, b, n, p, sep, length, n
             t1, t2 = tangent_basis(n)
             Jn = wn * n
             Jt = wt * t1 + wt2 * t2
-            z3 = ti.Vector([0.0, 0.0, 0.0])
-            for buf in range(2):
-                add_impulse(s, buf, a, Jn + Jt, ra.cross(Jn) + fa.cross(Jt), z3, z3, 1)
-                add_impulse(s, buf, b, Jn + Jt, rb.cross(Jn) + fb.cross(Jt), z3, z3, -1)
+            add_warm_start(s, a, Jn + Jt, ra.cross(Jn) + fa.cross(Jt), 1)
+            add_warm_start(s, b, Jn + Jt, rb.cross(Jn) + fb.cross(Jt), -1)
         ti.atomic_add(s.ninc[a], 1)
         if b >= 0:
             ti.atomic_add(s.ninc[b], 1)
