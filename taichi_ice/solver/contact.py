@@ -7,8 +7,8 @@ contact impulses ``s.ci`` (accumulated and last-pass increments), the effective 
 ``s.cf`` (first pass), the increments into the write buffer of ``s.P``, the units' quiet
 flags and the bodies' ``s.moved``.
 
-The physics of one contact (:func:`solve_contact`)
---------------------------------------------------
+The physics of one contact (:func:`solve_unit`)
+-----------------------------------------------
 * Normal: ``lambda_n <- clamp(lambda_n - (v_n - v_target) K_n, 0, cap)`` with ``cap =
   sigma_c A_c dt`` (crushing: the normal *force* is limited by the compressive strength on the
   crushed area) and the target velocity from restitution or the speculative gap.
@@ -154,21 +154,20 @@ def friction_cone(rec, imp, lnt, t1, t2, fa, fb, kt, kt2, va, wa, vb, wb):
 
 
 @ti.func
-def solve_unit(m: ti.template(), s: ti.template(), a, b, k, two, first, it, rd, wr, va, wa,
-               vpa, wpa):
+def solve_unit(m: ti.template(), s: ti.template(), a, b, k, two, first, it, rd, wr):
     """One Jacobi update of a contact unit of floe ``a``: the single point in slot ``k``
     (``two`` false), or the two-point manifold in slots ``k`` (role 2: it carries the patch
     friction rows) and ``k + 1`` (role 0) against the same body ``b``.
 
-    Floe a's velocities ``va, wa`` and pseudo-velocities ``vpa, wpa`` from buffer ``rd`` are
-    given; body b's are read from buffer ``rd``, once for the unit. Each point has its own
-    normal row and split row; the friction limit is ``mu`` times the unit's normal impulse
-    (for a manifold the first point's new one plus the second's from the previous pass).
-    The increments of the previous pass and of this
-    one, of all the unit's points, are added to each body's totals in buffer ``wr`` in one
-    go (fixed point; that buffer holds the totals of two passes ago), and a unit that
-    changed an impulse marks both bodies in ``s.moved`` (:func:`solve_pass`). One inlined
-    copy serves both kinds of unit (compile time). Returns whether an impulse changed."""
+    Both bodies' velocities and pseudo-velocities are read from buffer ``rd``, once for the
+    unit. Each point has its own normal row and split row; the friction limit is ``mu`` times
+    the unit's normal impulse (for a manifold the first point's new one plus the second's
+    from the previous pass). The increments of the previous pass and of this one, of all the
+    unit's points, are added to each body's totals in buffer ``wr`` in one go (fixed point;
+    that buffer holds the totals of two passes ago), and a unit that changed an impulse marks
+    both bodies in ``s.moved`` (:func:`solve_pass`). One inlined copy serves both kinds of
+    unit (compile time). Returns whether an impulse changed."""
+    va, wa, vpa, wpa = body_velocity(m, s, a, rd)
     vb, wb, vpb, wpb = body_velocity(m, s, b, rd)
     rec1, n1, an1, bn1, fa, fb, t1, t2, kn1, kt, kt2 = contact_rows(m, s, a, b, k, first)
     imp1 = s.ci[a, k]
@@ -278,8 +277,7 @@ def solve_pass(m: ti.template(), s: ti.template(), it, serial: ti.template()):
             ti.atomic_add(s.si[N_QUIET], 1)
         else:
             two = (fl & UL_TWO) != 0 and k + 1 < s.cn[a]
-            va, wa, vpa, wpa = body_velocity(m, s, a, rd)
-            now = solve_unit(m, s, a, b, k, two, first, it, rd, wr, va, wa, vpa, wpa)
+            now = solve_unit(m, s, a, b, k, two, first, it, rd, wr)
             q = UL_QUIET
             if now:
                 q = 0

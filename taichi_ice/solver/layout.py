@@ -238,24 +238,35 @@ def body_eff_mass_rn(m: ti.template(), s: ti.template(), b, n, rn):
 
 
 @ti.func
+def add_fixed(s: ti.template(), buf, b, q, o: ti.template()):
+    """Add the int64 vector ``q`` = (x, y, yaw, z, roll, pitch) to body ``b``'s totals in
+    buffer ``buf``: the real impulse slots (``o = 0``: PX_ .. LZ_, PZ_ .. LY_) or the pseudo
+    ones (``o = 3``: QX_ .. QZ_, QPZ_ .. QLY_)."""
+    ti.atomic_add(s.P[buf, b, PX_ + o], q[0])
+    ti.atomic_add(s.P[buf, b, PY_ + o], q[1])
+    ti.atomic_add(s.P[buf, b, LZ_ + o], q[2])
+    ti.atomic_add(s.P[buf, b, PZ_ + o], q[3])
+    ti.atomic_add(s.P[buf, b, LX_ + o], q[4])
+    ti.atomic_add(s.P[buf, b, LY_ + o], q[5])
+
+
+@ti.func
+def fixed_twist(J, L, sign: ti.template()):
+    """``sign`` times the impulse ``J`` and angular impulse ``L`` in fixed point, in the order
+    of :func:`add_fixed`."""
+    return ti.Vector([to_fix(J[0]), to_fix(J[1]), to_fix(L[2]), to_fix(J[2]), to_fix(L[0]),
+                      to_fix(L[1])]) * sign
+
+
+@ti.func
 def add_impulse(s: ti.template(), buf, b, J, L, Jp, Lp, sign: ti.template()):
     """Add ``sign`` times the impulse ``J`` with angular impulse ``L`` (about the body's
     centroid, or the vessel's reference point) and the pseudo impulse ``Jp``, ``Lp`` to the
     fixed-point totals of body ``b`` (no-op for walls, b < 0)."""
     if b >= 0:
-        ti.atomic_add(s.P[buf, b, PX_], sign * to_fix(J[0]))
-        ti.atomic_add(s.P[buf, b, PY_], sign * to_fix(J[1]))
-        ti.atomic_add(s.P[buf, b, LZ_], sign * to_fix(L[2]))
-        ti.atomic_add(s.P[buf, b, PZ_], sign * to_fix(J[2]))
-        ti.atomic_add(s.P[buf, b, LX_], sign * to_fix(L[0]))
-        ti.atomic_add(s.P[buf, b, LY_], sign * to_fix(L[1]))
+        add_fixed(s, buf, b, fixed_twist(J, L, sign), 0)
         if Jp[0] != 0.0 or Jp[1] != 0.0 or Jp[2] != 0.0:
-            ti.atomic_add(s.P[buf, b, QX_], sign * to_fix(Jp[0]))
-            ti.atomic_add(s.P[buf, b, QY_], sign * to_fix(Jp[1]))
-            ti.atomic_add(s.P[buf, b, QZ_], sign * to_fix(Lp[2]))
-            ti.atomic_add(s.P[buf, b, QPZ_], sign * to_fix(Jp[2]))
-            ti.atomic_add(s.P[buf, b, QLX_], sign * to_fix(Lp[0]))
-            ti.atomic_add(s.P[buf, b, QLY_], sign * to_fix(Lp[1]))
+            add_fixed(s, buf, b, fixed_twist(Jp, Lp, sign), 3)
 
 
 @ti.func
@@ -263,15 +274,9 @@ def add_warm_start(s: ti.template(), b, J, L, sign: ti.template()):
     """Add ``sign`` times the warm-start impulse ``J`` (angular ``L``) to both buffers of body
     ``b``'s totals (rounded once; no pseudo part; no-op for walls, b < 0)."""
     if b >= 0:
-        q = ti.Vector([to_fix(J[0]), to_fix(J[1]), to_fix(L[2]), to_fix(J[2]), to_fix(L[0]),
-                       to_fix(L[1])]) * sign
+        q = fixed_twist(J, L, sign)
         for buf in ti.static(range(2)):
-            ti.atomic_add(s.P[buf, b, PX_], q[0])
-            ti.atomic_add(s.P[buf, b, PY_], q[1])
-            ti.atomic_add(s.P[buf, b, LZ_], q[2])
-            ti.atomic_add(s.P[buf, b, PZ_], q[3])
-            ti.atomic_add(s.P[buf, b, LX_], q[4])
-            ti.atomic_add(s.P[buf, b, LY_], q[5])
+            add_fixed(s, buf, b, q, 0)
 
 
 @ti.func
