@@ -17,6 +17,7 @@ from .solver.step import (  # noqa: F401
     k_pre,
     k_report,
     k_solve,
+    k_solve_all,
     k_step,
     k_write_floe,
 )

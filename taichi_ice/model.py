@@ -90,7 +90,8 @@ def drag_moment_geometry(v: np.ndarray, nv: np.ndarray):
 class Model:
     """Static data of one ice tank (fields allocated once, ``capacity`` floes).
 
-    Attributes (host): capacity, max_vertices, ncells (allocated cells), ncy (allocated rows).
+    Attributes (host): capacity, max_vertices, ncells (allocated cells), ncy (allocated grid
+    lines: rows or columns, see :func:`.solver.layout.cell_index`).
     """
 
     def __init__(self, capacity: int, max_vertices: int, hull_vertices: int, max_cells: int,
@@ -99,7 +100,7 @@ class Model:
         self.capacity = C
         self.max_vertices = int(max_vertices)
         self.ncells = int(max_cells)  # allocated; the grid in use is gi[NCX] x gi[NCY]
-        self.ncy = int(max_rows)
+        self.ncy = int(max_rows)  # grid lines allocated
         kh = max(int(hull_vertices), 3)
         self.verts = ti.Vector.field(2, float, shape=(C, self.max_vertices))
         self.nrm = ti.Vector.field(2, float, shape=(C, self.max_vertices))
@@ -204,6 +205,12 @@ class State:
         self.ci = _slot_major(K.NCI, C, max_contacts)  # the impulses of each contact
         #: this step's contact units, what the solve's passes loop over (layout.UL_A ..)
         self.ul = ti.Vector.field(4, ti.i32, shape=C * max_contacts)
+        #: the serial pass schedule (solver.contact.solve_all): per body the last block of
+        #: the unit list with a unit touching it; per block the last block it depends on;
+        #: per pass the next block to solve
+        self.blk_last = ti.field(ti.i32, shape=NB)
+        self.blk_hi = ti.field(ti.i32, shape=(C * max_contacts) // K.SCHED_BLOCK + 1)
+        self.front = ti.field(ti.i32, shape=256)
         self.ck = _slot_major(ti.i32, C, max_contacts)  # feature keys
         self.pcn = ti.field(ti.i32, shape=C)  # previous step's contacts (warm start)
         self.pk = _slot_major(ti.i32, C, max_contacts)

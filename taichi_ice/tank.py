@@ -253,7 +253,9 @@ class IceTank:
         self._cell = cell
         kh_cap = _bucket(kh, 32)
         cells_cap = _bucket(ncx * ncy, 16384)
-        ncy_cap = _bucket(ncy, 128)
+        # the grid's lines run along the shorter side (solver.layout.cell_index)
+        grid_cols = ncx >= ncy
+        ncy_cap = _bucket(ncy if not grid_cols else ncx, 128)
         key = (runtime_token(), cap, mv_cap, kh_cap, cells_cap, ncy_cap,
                S.max_contacts_per_floe, S.max_splits_per_step, S.max_pairs_per_floe)
 
@@ -266,6 +268,7 @@ class IceTank:
         m, s = _acquire(key, make)
         m.gi[K.NCX] = ncx
         m.gi[K.NCY] = ncy
+        m.gi[K.GRID_COLS] = 1 if grid_cols else 0
         m.ncells_f[None] = ncx * ncy
         s.dispmax[None] = 0.0
         s.pcn.fill(0)
@@ -611,8 +614,11 @@ class IceTank:
             K.k_narrowphase(self.m, self.s, serial)
             ti.sync()
             t2 = time.perf_counter()
-            for it0 in range(0, it, K.SOLVE_CHUNK):
-                K.k_solve(self.m, self.s, it0, min(K.SOLVE_CHUNK, it - it0), serial)
+            if serial:
+                K.k_solve_all(self.m, self.s, it)
+            else:
+                for it0 in range(0, it, K.SOLVE_CHUNK):
+                    K.k_solve(self.m, self.s, it0, min(K.SOLVE_CHUNK, it - it0), serial)
             ti.sync()
             t3 = time.perf_counter()
             K.k_integrate(self.m, self.s, it % 2, serial)

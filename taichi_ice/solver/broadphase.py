@@ -25,6 +25,9 @@ from .layout import (
     NCY,
     SKIP_STILL,
     VERTICAL,
+    cell_coords,
+    cell_index,
+    grid_lines,
 )
 from .narrowphase import floe_world
 from .vessel import vessel_predict
@@ -77,19 +80,20 @@ def phase_predict_and_count(m: ti.template(), s: ti.template(), serial: ti.templ
             s.dacc[a] = 0.0
             s.racc[a] = 0.0
             cx, cy = cell_of(m, s.x[a])
-            c = cy * m.gi[NCX] + cx
+            c = cell_index(m, cx, cy)
             s.floe_cell[a] = c
             s.floe_slot[a] = ti.atomic_add(s.cell_count[c], 1)
 
 
 @ti.func
 def phase_row_scan(m: ti.template(), s: ti.template(), serial: ti.template()):
-    ncx = m.gi[NCX]
+    """First level of the prefix sum: within each line of the grid (:func:`.grid_lines`)."""
+    nl, ll = grid_lines(m)
     ti.loop_config(serialize=serial)
-    for r in range(m.gi[NCY] * s.si[N_REBUILD]):
+    for r in range(nl * s.si[N_REBUILD]):
         acc = 0
-        for cx in range(ncx):
-            c = r * ncx + cx
+        for j in range(ll):
+            c = r * ll + j
             s.cell_start[c] = acc
             acc += s.cell_count[c]
         s.row_total[r] = acc
@@ -101,7 +105,8 @@ def phase_global_scan_and_vessel_predict(m: ti.template(), s: ti.template()):
     for _ in range(1):
         s.si[N_UNITS] = 0  # the narrow phase lists this step's contact units
         acc = 0
-        for r in range(m.gi[NCY]):
+        nl, _ll = grid_lines(m)
+        for r in range(nl):
             t = s.row_total[r]
             s.row_total[r] = acc
             acc += t
@@ -110,11 +115,11 @@ def phase_global_scan_and_vessel_predict(m: ti.template(), s: ti.template()):
 
 @ti.func
 def phase_scatter(m: ti.template(), s: ti.template(), serial: ti.template()):
-    ncx = m.gi[NCX]
+    _nl, ll = grid_lines(m)
     ti.loop_config(serialize=serial)
     for a in range(s.si[N_LIVE] * s.si[N_REBUILD]):
         c = s.floe_cell[a]
-        pos = s.row_total[c // ncx] + s.cell_start[c] + s.floe_slot[a]
+        pos = s.row_total[c // ll] + s.cell_start[c] + s.floe_slot[a]
         s.sorted_id[pos] = a
         s.sorted_xyr[pos] = ti.Vector([s.x[a][0], s.x[a][1], m.radius[a]])
 
@@ -146,19 +151,18 @@ def k_grid_pairs(m: ti.template(), s: ti.template(), out: ti.template()) -> ti.i
     margin = m.prm[MARGIN]
     ncx = m.gi[NCX]
     ncy = m.gi[NCY]
+    _nl, ll = grid_lines(m)
     tot = 0
     for a in range(s.si[N_LIVE]):
         cnt = 0
-        c = s.floe_cell[a]
-        cx0 = c % ncx
-        cy0 = c // ncx
+        cx0, cy0 = cell_coords(m, s.floe_cell[a])
         for dy in ti.static(range(-1, 2)):
             for dx in ti.static(range(-1, 2)):
                 cx = cx0 + dx
                 cy = cy0 + dy
                 if 0 <= cx < ncx and 0 <= cy < ncy:
-                    cc = cy * ncx + cx
-                    st = s.row_total[cy] + s.cell_start[cc]
+                    cc = cell_index(m, cx, cy)
+                    st = s.row_total[cc // ll] + s.cell_start[cc]
                     for q in range(st, st + s.cell_count[cc]):
                         b = s.sorted_id[q]
                         if b > a:

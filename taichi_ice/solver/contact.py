@@ -66,6 +66,7 @@ from .layout import (
     NZ,
     SEP,
     SKIP_STILL,
+    SCHED_BLOCK,
     SLOP,
     TGT,
     UL_A,
@@ -267,21 +268,78 @@ def solve_pass(m: ti.template(), s: ti.template(), it, serial: ti.template()):
     skip_on = (not first) and m.gi[SKIP_STILL] == 1
     ti.loop_config(serialize=serial)
     for u in range(s.si[N_UNITS]):
+        solve_listed(m, s, u, it, first, rd, wr, skip_on)
+
+
+@ti.func
+def solve_listed(m: ti.template(), s: ti.template(), u, it, first, rd, wr, skip_on):
+    """Unit ``u`` of the list in pass ``it``: skipped if quiet (:func:`solve_pass`), else
+    solved, and its quiet flag set for the next pass."""
+    e = s.ul[u]
+    a = e[UL_A]
+    k = e[UL_K]
+    b = e[UL_B]
+    fl = e[UL_FL]
+    quiet = (fl & UL_QUIET) != 0
+    if skip_on and quiet and s.moved[a] < it - 1 and (b < 0 or s.moved[b] < it - 1):
+        ti.atomic_add(s.si[N_QUIET], 1)
+    else:
+        two = (fl & UL_TWO) != 0 and k + 1 < s.cn[a]
+        now = solve_unit(m, s, a, b, k, two, first, it, rd, wr)
+        q = UL_QUIET
+        if now:
+            q = 0
+        s.ul[u][UL_FL] = (fl & UL_TWO) | q
+
+
+@ti.func
+def solve_all(m: ti.template(), s: ti.template(), iters):
+    """All ``iters`` Jacobi passes on one thread, in a skewed order that keeps the working
+    set in cache: the result of :func:`solve_pass` for ``it = 0 .. iters - 1``, bit for bit.
+
+    The unit list is cut into blocks of :data:`SCHED_BLOCK` units. Pass ``it`` may solve
+    block ``j`` as soon as pass ``it - 1`` has solved every block up to ``hi[j]``, the last
+    block with a unit that shares a body with block ``j`` (running maximum over the
+    blocks): then both bodies of every unit of block ``j`` have their final totals of pass
+    ``it - 1`` in the read buffer, and no unit of pass ``it - 1`` still has to read the
+    buffer that pass ``it`` writes. A unit's inputs, including ``s.moved`` of its bodies
+    (no unit of a later pass can have touched them yet, for the same reason), are then
+    those of the pass-by-pass order, and within a pass the units keep their list order.
+    The passes take turns, one block each while it is allowed, so pass ``it`` trails pass
+    ``it - 1`` by about ``hi[j] - j`` blocks: with the units listed in space order (the
+    narrow phase walks the floes line by line of the grid) that is about two grid lines,
+    and all passes together work on some ``iters`` grid lines' worth of contacts and bodies
+    (about a megabyte at 64 000 floes) instead of streaming the whole list ``iters`` times.
+    """
+    nu = s.si[N_UNITS]
+    B = SCHED_BLOCK
+    nblk = (nu + B - 1) // B
+    for u in range(nu):
         e = s.ul[u]
-        a = e[UL_A]
-        k = e[UL_K]
-        b = e[UL_B]
-        fl = e[UL_FL]
-        quiet = (fl & UL_QUIET) != 0
-        if skip_on and quiet and s.moved[a] < it - 1 and (b < 0 or s.moved[b] < it - 1):
-            ti.atomic_add(s.si[N_QUIET], 1)
-        else:
-            two = (fl & UL_TWO) != 0 and k + 1 < s.cn[a]
-            now = solve_unit(m, s, a, b, k, two, first, it, rd, wr)
-            q = UL_QUIET
-            if now:
-                q = 0
-            s.ul[u][UL_FL] = (fl & UL_TWO) | q
+        s.blk_last[e[UL_A]] = u // B
+        if e[UL_B] >= 0:
+            s.blk_last[e[UL_B]] = u // B
+    hi = 0
+    for j in range(nblk):
+        for u in range(j * B, ti.min(nu, (j + 1) * B)):
+            e = s.ul[u]
+            hi = ti.max(hi, s.blk_last[e[UL_A]])
+            if e[UL_B] >= 0:
+                hi = ti.max(hi, s.blk_last[e[UL_B]])
+        s.blk_hi[j] = hi
+    for it in range(iters):
+        s.front[it] = 0
+    while s.front[iters - 1] < nblk:
+        for it in range(iters):
+            f = s.front[it]
+            if f < nblk and (it == 0 or s.front[it - 1] > s.blk_hi[f]):
+                first = it == 0
+                rd = (it + 1) % 2
+                wr = it % 2
+                skip_on = (not first) and m.gi[SKIP_STILL] == 1
+                for u in range(f * B, ti.min(nu, (f + 1) * B)):
+                    solve_listed(m, s, u, it, first, rd, wr, skip_on)
+                s.front[it] = f + 1
 
 
 @ti.func

@@ -43,6 +43,9 @@ GRAV, Z_EQ, HULL_D, HEAVE_ZETA, TILT_ZETA, C_VERT, BREAK_TAU, MAX_TILT, SLEEP_TO
 N_PRM = 48
 # ---- model int slots (m.gi) ----------------------------------------------------------------
 NCX, NCY, KH, HAS_HULL, SKIP_STILL, VERTICAL = 0, 1, 2, 3, 4, 5
+#: 1: the grid's cells are stored column by column (lines of constant x along y), 0: row by
+#: row; the lines run along the tank's shorter side (:func:`cell_index`)
+GRID_COLS = 6
 N_GI = 8
 # ---- state int slots (s.si) ----------------------------------------------------------------
 N_LIVE, N_OVERFLOW, N_FLAG, N_NAN, MODE, N_CRUSH, N_REBUILD, N_PAIR_OVF = range(8)
@@ -95,6 +98,8 @@ UL_TWO, UL_QUIET = 1, 2
 #: ``s.moved`` of a body whose two impulse buffers may differ by more than one pass of
 #: increments this step (no quiet skip for its units until the next step)
 MOVED_TAINT = 1 << 20
+#: contact units per block of the serial pass schedule (:func:`.contact.solve_all`)
+SCHED_BLOCK = 32
 # ---- body block (s.bk[b] vector, written by the prediction every step) --------------------
 #: predicted velocity (vx, vy, vz) and angular rate (wx, wy, wz) of a floe before the contact
 #: impulses: one vector per body, so the solve reads a body in one cache line instead of one
@@ -137,6 +142,44 @@ def cross2(a, b):
 @ti.func
 def to_fix(x):
     return ti.cast(ti.round(x * FIX), ti.i64)
+
+
+@ti.func
+def grid_lines(m: ti.template()):
+    """The grid's lines (the unit of its two-level prefix sum) and their length in cells:
+    columns of ``NCY`` cells when ``gi[GRID_COLS]`` is 1, else rows of ``NCX`` cells."""
+    nl = m.gi[NCY]
+    ll = m.gi[NCX]
+    if m.gi[GRID_COLS] == 1:
+        nl = m.gi[NCX]
+        ll = m.gi[NCY]
+    return nl, ll
+
+
+@ti.func
+def cell_index(m: ti.template(), cx, cy):
+    """Index of cell ``(cx, cy)``: line by line along the tank's shorter side, so that the
+    floes sorted by cell (``s.sorted_id``) are in an order where neighbours lie within about
+    two lines of each other (the solve's pass schedule relies on that for its locality)."""
+    nl, ll = grid_lines(m)
+    line = cy
+    pos = cx
+    if m.gi[GRID_COLS] == 1:
+        line = cx
+        pos = cy
+    return line * ll + pos
+
+
+@ti.func
+def cell_coords(m: ti.template(), c):
+    """``(cx, cy)`` of cell index ``c`` (the inverse of :func:`cell_index`)."""
+    _nl, ll = grid_lines(m)
+    cx = c % ll
+    cy = c // ll
+    if m.gi[GRID_COLS] == 1:
+        cx = c // ll
+        cy = c % ll
+    return cx, cy
 
 
 @ti.func

@@ -114,6 +114,9 @@ from .layout import (
     Z_EQ,
     add_warm_start,
     body_origin,
+    cell_coords,
+    cell_index,
+    grid_lines,
     plane_gradient,
     point_velocity,
     predicted_motion,
@@ -690,19 +693,18 @@ def build_pair_list(m: ti.template(), s: ti.template(), a):
     ``skin / 2`` since the last build (bounding circles are rotation invariant)."""
     ncx = m.gi[NCX]
     ncy = m.gi[NCY]
+    _nl, ll = grid_lines(m)
     pa = s.x[a]
     ra = m.radius[a] + m.prm[MARGIN] + m.prm[SKIN]
-    c = s.floe_cell[a]
-    cx0 = c % ncx
-    cy0 = c // ncx
+    cx0, cy0 = cell_coords(m, s.floe_cell[a])
     KP = ti.static(s.pl.shape[1])
     n = 0
     for d9 in range(9):
         cx = cx0 + d9 % 3 - 1
         cy = cy0 + d9 // 3 - 1
         if 0 <= cx < ncx and 0 <= cy < ncy:
-            cc = cy * ncx + cx
-            st = s.row_total[cy] + s.cell_start[cc]
+            cc = cell_index(m, cx, cy)
+            st = s.row_total[cc // ll] + s.cell_start[cc]
             for q in range(st, st + s.cell_count[cc]):
                 b = s.sorted_id[q]
                 if b > a:
@@ -728,7 +730,10 @@ def phase_narrowphase(m: ti.template(), s: ti.template(), serial: ti.template())
     W = m.prm[TANK_W]
     H = s.hull_index
     ti.loop_config(serialize=serial)
-    for a in range(s.si[N_LIVE]):
+    for i in range(s.si[N_LIVE]):
+        # floes in cell order: the contact units are then listed in space order, line by
+        # line of the grid, which the solve's pass schedule needs (:func:`.contact.solve_all`)
+        a = s.sorted_id[i]
         ca = m.nv[a]
         pa = s.x[a]
         ra = m.radius[a]

@@ -26,7 +26,7 @@ from .broadphase import (
     phase_row_scan,
     phase_scatter,
 )
-from .contact import phase_solve, solve_pass
+from .contact import phase_solve, solve_all
 from .integrate import phase_integrate
 from .layout import (
     H_NUPREV,
@@ -111,8 +111,7 @@ def k_advance_serial(m: ti.template(), s: ti.template(), nsteps: ti.i32, iters: 
             phase_global_scan_and_vessel_predict(m, s)
             phase_scatter(m, s, True)
             phase_narrowphase(m, s, True)
-            for it in range(iters):
-                solve_pass(m, s, it, True)
+            solve_all(m, s, iters)
             buf = (iters + 1) % 2
             phase_integrate(m, s, buf, True)
             phase_vessel(m, s, buf)
@@ -145,6 +144,14 @@ def k_solve(m: ti.template(), s: ti.template(), it0: ti.i32, chunk: ti.template(
             serial: ti.template()):
     """Phase 3: Jacobi passes it0 .. it0 + chunk - 1."""
     phase_solve(m, s, it0, chunk, serial)
+
+
+@ti.kernel
+def k_solve_all(m: ti.template(), s: ti.template(), iters: ti.i32):
+    """Phase 3 on one thread, all passes in the serial path's order (:func:`.solve_all`)."""
+    ti.loop_config(serialize=True)
+    for _ in range(1):
+        solve_all(m, s, iters)
 
 
 @ti.kernel
