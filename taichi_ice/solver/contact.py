@@ -155,21 +155,66 @@ def friction_cone(rec, imp, lnt, t1, t2, fa, fb, kt, kt2, va, wa, vb, wb):
 
 
 @ti.func
-def solve_unit(m: ti.template(), s: ti.template(), a, b, k, two, first, it, rd, wr):
+def stays_open(m: ti.template(), rec, va, wa, vpa, wpa, vb, wb, vpb, wpb):
+    """Whether a contact point with zero impulses keeps them all zero in this pass: its
+    normal row and its split row both stay at the clamp (``(v_n - v_target) K_n >= 0``, the
+    same products as :func:`normal_and_split`); its friction rows then have a zero limit."""
+    n = ti.Vector([rec[NX], rec[NY], rec[NZ]])
+    an = ti.Vector([rec[AAX], rec[AAY], rec[AAZ]])
+    bn = ti.Vector([rec[ABX], rec[ABY], rec[ABZ]])
+    kn = rec[KN]
+    vn = n.dot(va - vb) + wa.dot(an) - wb.dot(bn)
+    vpn = n.dot(vpa - vpb) + wpa.dot(an) - wpb.dot(bn)
+    tgt_p = m.prm[BETA] * ti.max(-rec[SEP] - m.prm[SLOP], 0.0) / m.prm[DT]
+    return (vn - rec[TGT]) * kn >= 0.0 and (vpn - tgt_p) * kn >= 0.0
+
+
+@ti.func
+def all_zero(imp):
+    """Every accumulated impulse and last-pass increment of a contact is zero."""
+    return (imp[LN] == 0.0 and imp[LT] == 0.0 and imp[LT2] == 0.0 and imp[LP] == 0.0
+            and imp[DN] == 0.0 and imp[DTG] == 0.0 and imp[DTG2] == 0.0 and imp[DP] == 0.0)
+
+
+@ti.func
+def solve_unit(m: ti.template(), s: ti.template(), a, b, k, two, first, it, rd, wr, lazy):
+    """The unit's update (:func:`update_unit`), or, with ``lazy`` (a shortcut, never in the
+    first pass, which computes the effective masses), nothing for an *open* unit: every
+    impulse and increment of its points zero and every point staying open
+    (:func:`stays_open`). The full update would then leave them all zero (up to the sign of
+    a zero, which no later product or comparison can tell) and add nothing, so the result is
+    the same; the check costs the two bodies' velocities and the normal rows. Returns
+    whether an impulse changed."""
+    va, wa, vpa, wpa = body_velocity(m, s, a, rd)
+    vb, wb, vpb, wpb = body_velocity(m, s, b, rd)
+    idle = False
+    if lazy and all_zero(s.ci[a, k]):
+        idle = stays_open(m, s.cf[a, k], va, wa, vpa, wpa, vb, wb, vpb, wpb)
+        if idle and two:
+            idle = all_zero(s.ci[a, k + 1]) and stays_open(m, s.cf[a, k + 1], va, wa, vpa,
+                                                           wpa, vb, wb, vpb, wpb)
+    now = False
+    if not idle:
+        now = update_unit(m, s, a, b, k, two, first, it, wr, va, wa, vpa, wpa, vb, wb, vpb,
+                          wpb)
+    return now
+
+
+@ti.func
+def update_unit(m: ti.template(), s: ti.template(), a, b, k, two, first, it, wr, va, wa, vpa,
+                wpa, vb, wb, vpb, wpb):
     """One Jacobi update of a contact unit of floe ``a``: the single point in slot ``k``
     (``two`` false), or the two-point manifold in slots ``k`` (role 2: it carries the patch
     friction rows) and ``k + 1`` (role 0) against the same body ``b``.
 
-    Both bodies' velocities and pseudo-velocities are read from buffer ``rd``, once for the
-    unit. Each point has its own normal row and split row; the friction limit is ``mu`` times
-    the unit's normal impulse (for a manifold the first point's new one plus the second's
-    from the previous pass). The increments of the previous pass and of this one, of all the
+    Both bodies' velocities and pseudo-velocities (``va .. wpb``) come from the read buffer,
+    read once for the unit (:func:`solve_unit`). Each point has its own normal row and split
+    row; the friction limit is ``mu`` times the unit's normal impulse (for a manifold the
+    first point's new one plus the second's from the previous pass). The increments of the previous pass and of this one, of all the
     unit's points, are added to each body's totals in buffer ``wr`` in one go (fixed point;
     that buffer holds the totals of two passes ago), and a unit that changed an impulse marks
     both bodies in ``s.moved`` (:func:`solve_pass`). One inlined copy serves both kinds of
     unit (compile time). Returns whether an impulse changed."""
-    va, wa, vpa, wpa = body_velocity(m, s, a, rd)
-    vb, wb, vpb, wpb = body_velocity(m, s, b, rd)
     rec1, n1, an1, bn1, fa, fb, t1, t2, kn1, kt, kt2 = contact_rows(m, s, a, b, k, first)
     imp1 = s.ci[a, k]
     ln1, dln1, lp1, dlp1 = normal_and_split(m, rec1, imp1, n1, an1, bn1, kn1, va, wa, vpa, wpa,
@@ -285,7 +330,7 @@ def solve_listed(m: ti.template(), s: ti.template(), u, it, first, rd, wr, skip_
         ti.atomic_add(s.si[N_QUIET], 1)
     else:
         two = (fl & UL_TWO) != 0 and k + 1 < s.cn[a]
-        now = solve_unit(m, s, a, b, k, two, first, it, rd, wr)
+        now = solve_unit(m, s, a, b, k, two, first, it, rd, wr, skip_on)
         q = UL_QUIET
         if now:
             q = 0
