@@ -75,8 +75,11 @@ def phase_predict_and_count(m: ti.template(), s: ti.template(), serial: ti.templ
         s.bk[a] = ti.Vector([v[0], v[1], vz0, wh0[0], wh0[1], w])
         if s.still[a] == 0 or m.gi[SKIP_STILL] == 0:
             floe_world(m, s, a)
-        if s.si[N_REBUILD] == 1:
-            # the lists are rebuilt this step (every cached pair forgotten): restart the sums
+        if s.si[N_REBUILD] >= 1:
+            # the lists are rebuilt this step: restart the sums (a pair whose cached
+            # separation carries over is rebased on the old sums, see build_pair_list)
+            s.dacc_prev[a] = s.dacc[a]
+            s.racc_prev[a] = s.racc[a]
             s.dacc[a] = 0.0
             s.racc[a] = 0.0
             cx, cy = cell_of(m, s.x[a])
@@ -90,7 +93,7 @@ def phase_row_scan(m: ti.template(), s: ti.template(), serial: ti.template()):
     """First level of the prefix sum: within each line of the grid (:func:`.grid_lines`)."""
     nl, ll = grid_lines(m)
     ti.loop_config(serialize=serial)
-    for r in range(nl * s.si[N_REBUILD]):
+    for r in range(nl * ti.min(s.si[N_REBUILD], 1)):
         acc = 0
         for j in range(ll):
             c = r * ll + j
@@ -117,7 +120,7 @@ def phase_global_scan_and_vessel_predict(m: ti.template(), s: ti.template()):
 def phase_scatter(m: ti.template(), s: ti.template(), serial: ti.template()):
     _nl, ll = grid_lines(m)
     ti.loop_config(serialize=serial)
-    for a in range(s.si[N_LIVE] * s.si[N_REBUILD]):
+    for a in range(s.si[N_LIVE] * ti.min(s.si[N_REBUILD], 1)):
         c = s.floe_cell[a]
         pos = s.row_total[c // ll] + s.cell_start[c] + s.floe_slot[a]
         s.sorted_id[pos] = a

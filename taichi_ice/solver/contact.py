@@ -59,6 +59,7 @@ from .layout import (
     LT2,
     MOVED_TAINT,
     MUS,
+    N_IDLE,
     N_QUIET,
     N_UNITS,
     NX,
@@ -194,7 +195,9 @@ def solve_unit(m: ti.template(), s: ti.template(), a, b, k, two, first, it, rd, 
             idle = all_zero(s.ci[a, k + 1]) and stays_open(m, s.cf[a, k + 1], va, wa, vpa,
                                                            wpa, vb, wb, vpb, wpb)
     now = False
-    if not idle:
+    if idle:
+        ti.atomic_add(s.si[N_IDLE], 1)
+    else:
         now = update_unit(m, s, a, b, k, two, first, it, wr, va, wa, vpa, wpa, vb, wb, vpb,
                           wpb)
     return now

@@ -49,10 +49,18 @@ GRID_COLS = 6
 N_GI = 8
 # ---- state int slots (s.si) ----------------------------------------------------------------
 N_LIVE, N_OVERFLOW, N_FLAG, N_NAN, MODE, N_CRUSH, N_REBUILD, N_PAIR_OVF = range(8)
+#: ``s.si[N_REBUILD]``: 0 no rebuild this step; 1 rebuild the neighbour lists from scratch
+#: (the host: a new or broken floe); REBUILD_KEEP: rebuild them because a floe moved more
+#: than half the skin, keeping each surviving pair's cached separation
+REBUILD_KEEP = 2
 #: contact units the solve skipped as quiet this period (see :func:`.contact.solve_pass`);
 #: contact units listed this step (``s.ul``)
 N_QUIET, N_UNITS = 8, 9
-N_SI = 10
+#: open units the solve left as they were this period (:func:`.contact.solve_unit`); pairs
+#: whose cached separation a rebuild of the neighbour lists kept this period
+#: (:func:`.narrowphase.build_pair_list`)
+N_IDLE, N_KEPT = 10, 11
+N_SI = 12
 MODE_TOWING, MODE_DYNAMIC = 0, 1
 # ---- state diagnostics (s.sd, reset per advance) -------------------------------------------
 MAX_PEN, MAX_CRUSH, MAX_SPD, MAX_HULL_PEN = 0, 1, 2, 3

@@ -85,10 +85,12 @@ from .layout import (
     MUS_II,
     MUS_IV,
     MUS_IW,
+    N_KEPT,
     N_LIVE,
     N_OVERFLOW,
     N_PAIR_OVF,
     N_REBUILD,
+    REBUILD_KEEP,
     N_UNITS,
     NCF,
     NCX,
@@ -687,10 +689,33 @@ def hull_contacts(m: ti.template(), s: ti.template(), a, ca):
 # neighbour lists and the phase
 # =============================================================================================
 @ti.func
-def build_pair_list(m: ti.template(), s: ti.template(), a):
+def swap_pair(s: ti.template(), a, i, j):
+    """Swap entries ``i`` and ``j`` of floe ``a``'s neighbour list (with their caches)."""
+    b = s.pl[a, i]
+    e = s.pe[a, i]
+    r = s.ps[a, i]
+    s.pl[a, i] = s.pl[a, j]
+    s.pe[a, i] = s.pe[a, j]
+    s.ps[a, i] = s.ps[a, j]
+    s.pl[a, j] = b
+    s.pe[a, j] = e
+    s.ps[a, j] = r
+
+
+@ti.func
+def build_pair_list(m: ti.template(), s: ti.template(), a, keep):
     """Neighbour (Verlet) list of floe ``a``: floes ``b > a`` in the 3x3 grid cells whose
     bounding circles come within ``margin + skin``. Rebuilt when a floe has moved more than
-    ``skin / 2`` since the last build (bounding circles are rotation invariant)."""
+    ``skin / 2`` since the last build (bounding circles are rotation invariant).
+
+    With ``keep`` (the geometry is unchanged since the last build), a pair that was in the
+    old list keeps its cached separation (``s.pe``, ``s.ps``), rebased on the motion sums
+    restarted this step: its motion bound and its still-floe skip stay what they were, and
+    a rebuild no longer sends every pair through the full separating-axis test. The new list
+    is written over the old one in place: the old entries not yet matched sit in
+    ``[n, end)``; a matched one is swapped into slot ``n``, an unmatched one in slot ``n``
+    is moved to ``end`` (or dropped, with its cache, when the list is full). The order of
+    the new list is the order in which the cells are searched, as without ``keep``."""
     ncx = m.gi[NCX]
     ncy = m.gi[NCY]
     _nl, ll = grid_lines(m)
@@ -699,6 +724,9 @@ def build_pair_list(m: ti.template(), s: ti.template(), a):
     cx0, cy0 = cell_coords(m, s.floe_cell[a])
     KP = ti.static(s.pl.shape[1])
     n = 0
+    end = 0  # old entries not yet matched: [n, end)
+    if keep:
+        end = s.pn[a]
     for d9 in range(9):
         cx = cx0 + d9 % 3 - 1
         cy = cy0 + d9 // 3 - 1
@@ -714,9 +742,32 @@ def build_pair_list(m: ti.template(), s: ti.template(), a):
                     rr = ra + xyr[2]
                     if dx * dx + dy * dy < rr * rr:
                         if n < KP:
-                            s.pl[a, n] = b
-                            s.pe[a, n] = -1
+                            j = -1
+                            for q2 in range(n, end):
+                                if j < 0 and s.pl[a, q2] == b:
+                                    j = q2
+                            if j >= 0:
+                                if j != n:
+                                    swap_pair(s, a, j, n)
+                                if s.pe[a, n] >= 0:
+                                    ti.atomic_add(s.si[N_KEPT], 1)
+                                    rec = s.ps[a, n]
+                                    rec[1] -= s.dacc_prev[a] + s.dacc_prev[b]
+                                    rec[2] -= s.racc_prev[a] + s.racc_prev[b]
+                                    s.ps[a, n] = rec
+                            else:
+                                if n < end:
+                                    if end < KP:
+                                        s.pl[a, end] = s.pl[a, n]
+                                        s.pe[a, end] = s.pe[a, n]
+                                        s.ps[a, end] = s.ps[a, n]
+                                        end += 1
+                                    else:
+                                        end = ti.max(end, n + 1)
+                                s.pl[a, n] = b
+                                s.pe[a, n] = -1
                             n += 1
+                            end = ti.max(end, n)
                         else:
                             ti.atomic_add(s.si[N_PAIR_OVF], 1)
     s.pn[a] = n
@@ -737,9 +788,10 @@ def phase_narrowphase(m: ti.template(), s: ti.template(), serial: ti.template())
         ca = m.nv[a]
         pa = s.x[a]
         ra = m.radius[a]
-        sa_still = s.still[a] * m.gi[SKIP_STILL]
-        if s.si[N_REBUILD] == 1:
-            build_pair_list(m, s, a)
+        sa_skip = m.gi[SKIP_STILL]
+        sa_still = s.still[a] * sa_skip
+        if s.si[N_REBUILD] >= 1:
+            build_pair_list(m, s, a, s.si[N_REBUILD] == REBUILD_KEEP and sa_skip == 1)
         for q in range(s.pn[a]):
             b = s.pl[a, q]
             cached = s.pe[a, q]

@@ -35,6 +35,8 @@ from .layout import (
     KE_FIX,
     N_CRUSH,
     N_FLAG,
+    N_IDLE,
+    N_KEPT,
     N_HACC,
     N_OVERFLOW,
     N_QUIET,
@@ -184,6 +186,8 @@ def k_begin_period(s: ti.template(), tau_x: float, tau_y: float, tau_n: float, t
         s.si[N_CRUSH] = 0
         s.si[N_OVERFLOW] = 0
         s.si[N_QUIET] = 0
+        s.si[N_IDLE] = 0
+        s.si[N_KEPT] = 0
 
 
 @ti.func

@@ -31,6 +31,7 @@ from .layout import (
     N_NAN,
     N_P,
     N_REBUILD,
+    REBUILD_KEEP,
     PX_,
     PY_,
     PZ_,
@@ -184,10 +185,11 @@ def phase_vessel(m: ti.template(), s: ti.template(), buf):
         s.hacc[H_NUPREV + 1] = vv
         s.hacc[H_NUPREV + 2] = w
         s.hacc[H_NSTEP] += 1.0
-        # neighbour lists: rebuild next step once a floe moved more than skin / 2
+        # neighbour lists: rebuild next step once a floe moved more than skin / 2 (the
+        # geometry is unchanged, so the pairs' cached separations carry over)
         s.si[N_REBUILD] = 0
         if s.dispmax[None] > 0.5 * m.prm[SKIN]:
-            s.si[N_REBUILD] = 1
+            s.si[N_REBUILD] = REBUILD_KEEP
         s.dispmax[None] = 0.0
         spd = v.norm()
         if not (spd == spd):

@@ -167,10 +167,18 @@ def _stirred_run(skip_still, steps=150):
     n = f.n_floes
     tank.set_floe_velocity(rng.normal(0, 0.05, (n, 2)), rng.normal(0, 0.3, n))
     res = tank.advance(steps * tank.solver.dt)
-    quiet = int(tank.s.si[K.N_QUIET])  # contact units the solve skipped in that period
+    # in that period: contact units the solve skipped as quiet, open units it left as they
+    # were, and neighbour pairs whose cached separation a rebuild of the lists kept
+    si = tank.s.si.to_numpy()
+    counts = dict(quiet=int(si[K.N_QUIET]), idle=int(si[K.N_IDLE]), kept=int(si[K.N_KEPT]))
+    # the grid line (of the last rebuild) of each listed unit's floe, in list order
+    gi = tank.m.gi.to_numpy()
+    line_len = gi[K.NCY] if gi[K.GRID_COLS] == 1 else gi[K.NCX]
+    ul = tank.s.ul.to_numpy()[:int(si[K.N_UNITS])]
+    counts["lines"] = tank.s.floe_cell.to_numpy()[ul[:, K.UL_A]] // line_len
     snap = tank.snapshot()
     tank.close()
-    return snap, res, quiet
+    return snap, res, counts
 
 
 def test_motion_bound_skip_is_exact_in_a_moving_field():
@@ -181,12 +189,19 @@ def test_motion_bound_skip_is_exact_in_a_moving_field():
     pass) are exactly those whose update would have changed nothing, so the run equals the
     run without any shortcut bit for bit. A too-optimistic bound would miss a contact, and a
     quiet unit skipped wrongly would keep an impulse the full solve changes."""
-    s1, r1, q1 = _stirred_run(True)
-    s2, r2, q2 = _stirred_run(False)
+    s1, r1, c1 = _stirred_run(True)
+    s2, r2, c2 = _stirred_run(False)
     assert r1.kinetic_energy_ice > 0.0
     # the quiet skip did apply (many of a moving field's contacts are speculative ones that
-    # carry no impulse), and only with the shortcuts on
-    assert q1 > 10_000 and q2 == 0  # 86 921 of them when this was written
+    # carry no impulse), and only with the shortcuts on; the same for open units left as
+    # they were and for pair caches kept across a rebuild of the neighbour lists
+    assert c1["quiet"] > 10_000 and c2["quiet"] == 0  # 82 520 of them when this was written
+    assert c1["idle"] > 1_000 and c2["idle"] == 0  # 23 050
+    assert c1["kept"] > 1_000 and c2["kept"] == 0  # 11 751
+    # the narrow phase lists the units in space order, grid line by grid line (what keeps
+    # the serial pass schedule local), not in floe order
+    for c in (c1, c2):
+        assert np.all(np.diff(c["lines"]) >= 0) and np.unique(c["lines"]).size > 3
     for k in ("position_t", "angle", "velocity_t", "omega", "heave", "roll", "pitch"):
         assert np.array_equal(s1[k], s2[k]), k
     assert r1.max_penetration == r2.max_penetration
