@@ -65,9 +65,9 @@ from .layout import (
     NX,
     NY,
     NZ,
+    SCHED_BLOCK,
     SEP,
     SKIP_STILL,
-    SCHED_BLOCK,
     SLOP,
     TGT,
     UL_A,
@@ -213,11 +213,12 @@ def update_unit(m: ti.template(), s: ti.template(), a, b, k, two, first, it, wr,
     Both bodies' velocities and pseudo-velocities (``va .. wpb``) come from the read buffer,
     read once for the unit (:func:`solve_unit`). Each point has its own normal row and split
     row; the friction limit is ``mu`` times the unit's normal impulse (for a manifold the
-    first point's new one plus the second's from the previous pass). The increments of the previous pass and of this one, of all the
-    unit's points, are added to each body's totals in buffer ``wr`` in one go (fixed point;
-    that buffer holds the totals of two passes ago), and a unit that changed an impulse marks
-    both bodies in ``s.moved`` (:func:`solve_pass`). One inlined copy serves both kinds of
-    unit (compile time). Returns whether an impulse changed."""
+    first point's new one plus the second's from the previous pass). The increments of the
+    previous pass and of this one, of all the unit's points, are added to each body's totals
+    in buffer ``wr`` in one go (fixed point; that buffer holds the totals of two passes ago),
+    and a unit that changed an impulse marks both bodies in ``s.moved`` (:func:`solve_pass`).
+    One inlined copy serves both kinds of unit (compile time). Returns whether an impulse
+    changed."""
     rec1, n1, an1, bn1, fa, fb, t1, t2, kn1, kt, kt2 = contact_rows(m, s, a, b, k, first)
     imp1 = s.ci[a, k]
     ln1, dln1, lp1, dlp1 = normal_and_split(m, rec1, imp1, n1, an1, bn1, kn1, va, wa, vpa, wpa,
