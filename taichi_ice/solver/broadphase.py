@@ -5,7 +5,9 @@ Writes: cleared impulse totals ``s.P``, the predicted velocities into the body b
 (through
 :mod:`.hydro`: water drag, hydrostatics and vertical damping), the projected world vertices
 of moving floes, and on a rebuild step the grid (``s.floe_cell, s.cell_count, s.cell_start,
-s.row_total, s.sorted_id, s.sorted_xyr``) and the motion sums ``s.dacc, s.racc``.
+s.row_total, s.sorted_id, s.sorted_xyr``; cells stored line by line along the tank's
+shorter side, :func:`.layout.cell_index`) and the motion sums ``s.dacc, s.racc`` (restarted;
+their old values into ``s.dacc_prev, s.racc_prev``).
 """
 
 import taichi as ti

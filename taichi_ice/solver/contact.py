@@ -2,10 +2,11 @@
 
 Reads: the contact units ``s.ul`` and records ``s.cf`` (narrow phase), the body blocks
 ``s.bk`` (predicted velocities and mobilities) and the impulse totals of the read buffer of
-``s.P``. Writes: the
-contact impulses ``s.ci`` (accumulated and last-pass increments), the effective masses into
-``s.cf`` (first pass), the increments into the write buffer of ``s.P``, the units' quiet
-flags and the bodies' ``s.moved``.
+``s.P``. Writes: the contact impulses ``s.ci`` (accumulated and last-pass increments), the
+effective masses into ``s.cf`` (first pass), the increments into the write buffer of ``s.P``,
+the units' quiet flags, the bodies' ``s.moved``, the counters ``s.si[N_QUIET], s.si[N_IDLE]``
+and, on the serial path, the pass schedule ``s.blk_last, s.blk_hi, s.front``
+(:func:`solve_all`).
 
 The physics of one contact (:func:`solve_unit`)
 -----------------------------------------------

@@ -6,7 +6,9 @@ Reads: ``m`` (floe polygons, hull planes and corners, materials), ``s.x, s.psi, 
 Writes: world geometry ``s.wv, s.wn, s.hn3w, s.hcw``; the contacts of each floe ``s.cf, s.ci,
 s.cb, s.ck, s.cn`` and the solve's unit list ``s.ul``; the warm-start impulses into both
 buffers of ``s.P``; ``s.ninc`` (contacts per body, for mass splitting); the pair cache
-``s.pe, s.ps``; diagnostics ``s.sd[MAX_PEN]``.
+``s.pe, s.ps`` (kept across a rebuild triggered by motion, :func:`build_pair_list`, rebased
+with ``s.dacc_prev, s.racc_prev``); diagnostics ``s.sd[MAX_PEN]``, ``s.si[N_KEPT]``. The
+floes are visited in cell order (``s.sorted_id``), so the unit list is in space order.
 
 Geometry
 --------

@@ -7,7 +7,8 @@ One time step is, in order:
    bin the floes into the grid; the vessel's predicted velocity (:mod:`.vessel`);
 2. :mod:`.narrowphase` -- floe-floe (capsule-edge 3-D law on the planar manifold), floe-hull
    (3-D faces and bottom), floe-wall contacts, warm started;
-3. :mod:`.contact` -- ``iterations`` Jacobi passes (normal, Coulomb cone, split impulse);
+3. :mod:`.contact` -- ``iterations`` Jacobi passes (normal, Coulomb cone, split impulse;
+   on the serial path interleaved over blocks of the unit list, :func:`.contact.solve_all`);
 4. :mod:`.integrate` -- velocities and poses (6 DOF), friction states, diagnostics and the
    bending check (:mod:`.fracture`); then the vessel (:mod:`.vessel`).
 
