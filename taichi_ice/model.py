@@ -213,7 +213,7 @@ class State:
         #: per pass the next block to solve
         self.blk_last = ti.field(ti.i32, shape=NB)
         self.blk_hi = ti.field(ti.i32, shape=(C * max_contacts) // K.SCHED_BLOCK + 1)
-        self.front = ti.field(ti.i32, shape=256)
+        self.front = ti.field(ti.i32, shape=256)  # solver.iterations is at most 200
         self.ck = _slot_major(ti.i32, C, max_contacts)  # feature keys
         self.pcn = ti.field(ti.i32, shape=C)  # previous step's contacts (warm start)
         self.pk = _slot_major(ti.i32, C, max_contacts)

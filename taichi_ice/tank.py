@@ -255,12 +255,12 @@ class IceTank:
         cells_cap = _bucket(ncx * ncy, 16384)
         # the grid's lines run along the shorter side (solver.layout.cell_index)
         grid_cols = ncx >= ncy
-        ncy_cap = _bucket(ncy if not grid_cols else ncx, 128)
-        key = (runtime_token(), cap, mv_cap, kh_cap, cells_cap, ncy_cap,
+        lines_cap = _bucket(ncy if not grid_cols else ncx, 128)
+        key = (runtime_token(), cap, mv_cap, kh_cap, cells_cap, lines_cap,
                S.max_contacts_per_floe, S.max_splits_per_step, S.max_pairs_per_floe)
 
         def make():
-            mm = Model(cap, mv_cap, kh_cap, cells_cap, ncy_cap)
+            mm = Model(cap, mv_cap, kh_cap, cells_cap, lines_cap)
             ss = State(mm, S.max_contacts_per_floe, S.max_splits_per_step,
                        S.max_pairs_per_floe)
             return mm, ss

@@ -97,13 +97,30 @@ def safe_inv(k):
 
 
 @ti.func
+def normal_frame(rec):
+    """A contact record's normal ``n`` and the normal row's angular parts ``r_a x n``,
+    ``r_b x n``."""
+    return (ti.Vector([rec[NX], rec[NY], rec[NZ]]), ti.Vector([rec[AAX], rec[AAY], rec[AAZ]]),
+            ti.Vector([rec[ABX], rec[ABY], rec[ABZ]]))
+
+
+@ti.func
+def normal_residuals(m: ti.template(), rec, n, an, bn, va, wa, vpa, wpa, vb, wb, vpb, wpb):
+    """How far a point's normal velocity and normal pseudo-velocity lie above their targets
+    (``v_n - v_target``, ``v_pn - v_ptarget``): the normal and split rows push only when
+    these are negative (:func:`normal_and_split`, :func:`stays_open`)."""
+    vn = n.dot(va - vb) + wa.dot(an) - wb.dot(bn)
+    vpn = n.dot(vpa - vpb) + wpa.dot(an) - wpb.dot(bn)
+    tgt_p = m.prm[BETA] * ti.max(-rec[SEP] - m.prm[SLOP], 0.0) / m.prm[DT]
+    return vn - rec[TGT], vpn - tgt_p
+
+
+@ti.func
 def contact_rows(m: ti.template(), s: ti.template(), a, b, k, first):
     """Contact ``k`` of floe ``a`` (other body ``b``): its record, frame and effective masses
     (computed, and stored in the record, in the first pass of a step)."""
     rec = s.cf[a, k]
-    n = ti.Vector([rec[NX], rec[NY], rec[NZ]])
-    an = ti.Vector([rec[AAX], rec[AAY], rec[AAZ]])
-    bn = ti.Vector([rec[ABX], rec[ABY], rec[ABZ]])
+    n, an, bn = normal_frame(rec)
     fa = ti.Vector([rec[FAX], rec[FAY], rec[FAZ]])
     fb = ti.Vector([rec[FBX], rec[FBY], rec[FBZ]])
     t1, t2 = tangent_basis(n)
@@ -126,13 +143,11 @@ def normal_and_split(m: ti.template(), rec, imp, n, an, bn, kn, va, wa, vpa, wpa
     """The normal row (crushing cap) and the split-impulse row of one contact point (angular
     parts ``an = r_a x n``, ``bn = r_b x n``): the new accumulated impulses and their
     increments ``ln, dln, lp, dlp``."""
-    vn = n.dot(va - vb) + wa.dot(an) - wb.dot(bn)
-    vpn = n.dot(vpa - vpb) + wpa.dot(an) - wpb.dot(bn)
+    rn, rp = normal_residuals(m, rec, n, an, bn, va, wa, vpa, wpa, vb, wb, vpb, wpb)
     ln_old = imp[LN]
-    ln = ti.min(ti.max(ln_old - (vn - rec[TGT]) * kn, 0.0), rec[CAP])
-    tgt_p = m.prm[BETA] * ti.max(-rec[SEP] - m.prm[SLOP], 0.0) / m.prm[DT]
+    ln = ti.min(ti.max(ln_old - rn * kn, 0.0), rec[CAP])
     lp_old = imp[LP]
-    lp = ti.max(lp_old - (vpn - tgt_p) * kn, 0.0)
+    lp = ti.max(lp_old - rp * kn, 0.0)
     return ln, ln - ln_old, lp, lp - lp_old
 
 
@@ -161,14 +176,10 @@ def stays_open(m: ti.template(), rec, va, wa, vpa, wpa, vb, wb, vpb, wpb):
     """Whether a contact point with zero impulses keeps them all zero in this pass: its
     normal row and its split row both stay at the clamp (``(v_n - v_target) K_n >= 0``, the
     same products as :func:`normal_and_split`); its friction rows then have a zero limit."""
-    n = ti.Vector([rec[NX], rec[NY], rec[NZ]])
-    an = ti.Vector([rec[AAX], rec[AAY], rec[AAZ]])
-    bn = ti.Vector([rec[ABX], rec[ABY], rec[ABZ]])
+    n, an, bn = normal_frame(rec)
     kn = rec[KN]
-    vn = n.dot(va - vb) + wa.dot(an) - wb.dot(bn)
-    vpn = n.dot(vpa - vpb) + wpa.dot(an) - wpb.dot(bn)
-    tgt_p = m.prm[BETA] * ti.max(-rec[SEP] - m.prm[SLOP], 0.0) / m.prm[DT]
-    return (vn - rec[TGT]) * kn >= 0.0 and (vpn - tgt_p) * kn >= 0.0
+    rn, rp = normal_residuals(m, rec, n, an, bn, va, wa, vpa, wpa, vb, wb, vpb, wpb)
+    return rn * kn >= 0.0 and rp * kn >= 0.0
 
 
 @ti.func
@@ -312,13 +323,18 @@ def solve_pass(m: ti.template(), s: ti.template(), it, serial: ti.template()):
     unit in every pass. ``s.moved`` only grows within a step, so a value written
     concurrently in this pass can only prevent a skip, and the order of the list does not
     matter (every sum is fixed point)."""
-    first = it == 0
-    rd = (it + 1) % 2
-    wr = it % 2
-    skip_on = (not first) and m.gi[SKIP_STILL] == 1
+    first, rd, wr, skip_on = pass_setup(m, it)
     ti.loop_config(serialize=serial)
     for u in range(s.si[N_UNITS]):
         solve_listed(m, s, u, it, first, rd, wr, skip_on)
+
+
+@ti.func
+def pass_setup(m: ti.template(), it):
+    """Pass ``it``: whether it is the first, its read and write buffers, whether the exact
+    skips apply (never in the first pass)."""
+    first = it == 0
+    return first, (it + 1) % 2, it % 2, (not first) and m.gi[SKIP_STILL] == 1
 
 
 @ti.func
@@ -383,10 +399,7 @@ def solve_all(m: ti.template(), s: ti.template(), iters):
         for it in range(iters):
             f = s.front[it]
             if f < nblk and (it == 0 or s.front[it - 1] > s.blk_hi[f]):
-                first = it == 0
-                rd = (it + 1) % 2
-                wr = it % 2
-                skip_on = (not first) and m.gi[SKIP_STILL] == 1
+                first, rd, wr, skip_on = pass_setup(m, it)
                 for u in range(f * B, ti.min(nu, (f + 1) * B)):
                     solve_listed(m, s, u, it, first, rd, wr, skip_on)
                 s.front[it] = f + 1

@@ -758,14 +758,10 @@ def build_pair_list(m: ti.template(), s: ti.template(), a, keep):
                                     rec[2] -= s.racc_prev[a] + s.racc_prev[b]
                                     s.ps[a, n] = rec
                             else:
-                                if n < end:
-                                    if end < KP:
-                                        s.pl[a, end] = s.pl[a, n]
-                                        s.pe[a, end] = s.pe[a, n]
-                                        s.ps[a, end] = s.ps[a, n]
-                                        end += 1
-                                    else:
-                                        end = ti.max(end, n + 1)
+                                if n < end and end < KP:
+                                    # the old entry in slot n may match a later candidate
+                                    swap_pair(s, a, n, end)
+                                    end += 1
                                 s.pl[a, n] = b
                                 s.pe[a, n] = -1
                             n += 1
