@@ -104,25 +104,25 @@ class Model:
         kh = max(int(hull_vertices), 3)
         self.verts = ti.Vector.field(2, float, shape=(C, self.max_vertices))
         self.nrm = ti.Vector.field(2, float, shape=(C, self.max_vertices))
-        self.nv = ti.field(ti.i32, shape=C)
-        self.mass = ti.field(float, shape=C)
-        self.inv_m = ti.field(float, shape=C)
-        self.inertia = ti.field(float, shape=C)
-        self.inv_i = ti.field(float, shape=C)
-        self.area = ti.field(float, shape=C)
-        self.radius = ti.field(float, shape=C)
-        self.k_rot = ti.field(float, shape=C)
-        self.break_cap = ti.field(float, shape=C)
+        self.nv = ti.field(ti.i32)
+        self.mass = ti.field(float)
+        self.inv_m = ti.field(float)
+        self.inertia = ti.field(float)
+        self.inv_i = ti.field(float)
+        self.area = ti.field(float)
+        self.radius = ti.field(float)
+        self.k_rot = ti.field(float)
+        self.break_cap = ti.field(float)
         #: inertia about horizontal axes through the centroid (roll, pitch; kg m^2), taken the
         #: same about every horizontal axis: I_z / 2 + m h^2 / 12 (exact for a square or a disc)
-        self.inertia_h = ti.field(float, shape=C)
-        self.inv_ih = ti.field(float, shape=C)
+        self.inertia_h = ti.field(float)
+        self.inv_ih = ti.field(float)
         #: linear heave and tilt damping (N s/m, N m s) and quadratic tilt drag (N m s^2)
-        self.c_heave = ti.field(float, shape=C)
-        self.c_tilt = ti.field(float, shape=C)
-        self.k_tilt = ti.field(float, shape=C)
+        self.c_heave = ti.field(float)
+        self.c_tilt = ti.field(float)
+        self.k_tilt = ti.field(float)
         #: mobilities of each floe, one vector (layout.BIM ..)
-        self.mob = ti.Vector.field(K.NMOB, float, shape=C)
+        self.mob = ti.Vector.field(K.NMOB, float)
         self.hull_v = ti.Vector.field(2, float, shape=kh)
         self.hull_n = ti.Vector.field(2, float, shape=kh)
         self.hull_n3 = ti.Vector.field(3, float, shape=kh)
@@ -131,6 +131,10 @@ class Model:
         self.prm = ti.field(float, shape=K.N_PRM)
         self.gi = ti.field(ti.i32, shape=K.N_GI)
         self.ncells_f = ti.field(ti.i32, shape=())
+        # one record per floe: the fields a phase reads together share cache lines
+        ti.root.dense(ti.i, C).place(*(getattr(self, k) for k in (
+            "mob", "radius", "nv", "mass", "inv_m", "inertia", "inv_i", "area", "k_rot",
+            "break_cap", "inertia_h", "inv_ih", "c_heave", "c_tilt", "k_tilt")))
 
 
 def _slot_major(kind, rows: int, slots: int):
@@ -155,27 +159,27 @@ class State:
         C = model.capacity
         NB = C + 1
         self.hull_index = C
-        self.x = ti.Vector.field(2, float, shape=NB)
-        self.psi = ti.field(float, shape=NB)
+        self.x = ti.Vector.field(2, float)
+        self.psi = ti.field(float)
         #: 1 when the last integration left the body's pose bit-for-bit unchanged (its world
         #: vertices stay valid; see :mod:`taichi_ice.kernels`, "Still floes")
-        self.still = ti.field(ti.i32, shape=NB)
-        self.v = ti.Vector.field(2, float, shape=NB)
-        self.w = ti.field(float, shape=NB)
+        self.still = ti.field(ti.i32)
+        self.v = ti.Vector.field(2, float)
+        self.w = ti.field(float)
         self.v0 = ti.Vector.field(2, float, shape=NB)
         self.w0 = ti.field(float, shape=NB)
-        self.f_ext = ti.Vector.field(2, float, shape=NB)
-        self.t_ext = ti.field(float, shape=NB)
+        self.f_ext = ti.Vector.field(2, float)
+        self.t_ext = ti.field(float)
         #: heave (centroid height above its equilibrium height, m), tilt (rotation vector
         #: about horizontal axes of {t}, rad) and their rates (the predicted ones are in s.bk)
-        self.z = ti.field(float, shape=NB)
-        self.th = ti.Vector.field(2, float, shape=NB)
-        self.vz = ti.field(float, shape=NB)
-        self.wh = ti.Vector.field(2, float, shape=NB)
+        self.z = ti.field(float)
+        self.th = ti.Vector.field(2, float)
+        self.vz = ti.field(float)
+        self.wh = ti.Vector.field(2, float)
         #: bending load (N, < 0 down), averaged over solver.breaking_load_time
-        self.fbend = ti.field(float, shape=NB)
+        self.fbend = ti.field(float)
         #: predicted twist of each floe, one vector per body (layout.BVX ..)
-        self.bk = ti.Vector.field(K.NBK, float, shape=NB)
+        self.bk = ti.Vector.field(K.NBK, float)
         #: indexed P[buf, b, q] but stored body-major: a body's read and write buffers are
         #: adjacent (one 192-byte block), so a contact touches a body in three cache lines
         self.P = ti.field(ti.i64)
@@ -183,25 +187,25 @@ class State:
         bm = max(model.max_vertices, model.hull_v.shape[0])
         self.wv = ti.Vector.field(2, float, shape=(NB, bm))  # world vertices (this step)
         self.wn = ti.Vector.field(2, float, shape=(NB, bm))  # world edge normals
-        self.ninc = ti.field(ti.i32, shape=NB)
+        self.ninc = ti.field(ti.i32)
         #: the last Jacobi pass of this step that changed an impulse on the body (-1: none
         #: yet); the solve skips a unit whose bodies did not move in the previous pass
-        self.moved = ti.field(ti.i32, shape=NB)
-        self.cn = ti.field(ti.i32, shape=C)
+        self.moved = ti.field(ti.i32)
+        self.cn = ti.field(ti.i32)
         self.pl = _slot_major(ti.i32, C, max_pairs)  # neighbour lists (b > a)
-        self.pn = ti.field(ti.i32, shape=C)
+        self.pn = ti.field(ti.i32)
         self.pe = _slot_major(ti.i32, C, max_pairs)  # cached separating axis
         #: per neighbour pair, at its last evaluation: [separation, dacc_a + dacc_b,
         #: racc_a + racc_b, centre distance] (the motion-bound skip, see kernels)
         self.ps = _slot_major(4, C, max_pairs)
         #: per body, since the last neighbour-list build: sum of |dx| + radius |dpsi| over the
         #: steps (dacc, m) and sum of |dpsi| (racc, rad)
-        self.dacc = ti.field(float, shape=NB)
-        self.racc = ti.field(float, shape=NB)
-        self.x_ref = ti.Vector.field(2, float, shape=NB)
+        self.dacc = ti.field(float)
+        self.racc = ti.field(float)
+        self.x_ref = ti.Vector.field(2, float)
         #: dacc, racc just before the last rebuild (to rebase the pairs kept)
-        self.dacc_prev = ti.field(float, shape=NB)
-        self.racc_prev = ti.field(float, shape=NB)
+        self.dacc_prev = ti.field(float)
+        self.racc_prev = ti.field(float)
         self.dispmax = ti.field(float, shape=())
         self.cb = _slot_major(ti.i32, C, max_contacts)
         self.cf = _slot_major(K.NCF, C, max_contacts)
@@ -215,14 +219,27 @@ class State:
         self.blk_hi = ti.field(ti.i32, shape=(C * max_contacts) // K.SCHED_BLOCK + 1)
         self.front = ti.field(ti.i32, shape=256)  # solver.iterations is at most 200
         self.ck = _slot_major(ti.i32, C, max_contacts)  # feature keys
-        self.pcn = ti.field(ti.i32, shape=C)  # previous step's contacts (warm start)
+        self.pcn = ti.field(ti.i32)  # previous step's contacts (warm start)
         self.pk = _slot_major(ti.i32, C, max_contacts)
         self.pw = _slot_major(4, C, max_contacts)
         self.cell_count = ti.field(ti.i32, shape=model.ncells)
         self.cell_start = ti.field(ti.i32, shape=model.ncells)
         self.row_total = ti.field(ti.i32, shape=model.ncy)
-        self.floe_cell = ti.field(ti.i32, shape=C)
-        self.floe_slot = ti.field(ti.i32, shape=C)
+        #: the streamed serial step (solver.step.step_streamed): contact units listed up to
+        #: the end of each grid line; per body, whether its integration waits for the end of
+        #: the step (it touches the vessel)
+        self.line_units = ti.field(ti.i32, shape=model.ncy)
+        self.defer = ti.field(ti.i32)
+        self.floe_cell = ti.field(ti.i32)
+        self.floe_slot = ti.field(ti.i32)
+        # one record per body (and per floe): the fields a phase reads together share cache
+        # lines, where one field each would cost a line (and a prefetch stream) each
+        ti.root.dense(ti.i, NB).place(*(getattr(self, k) for k in (
+            "bk", "ninc", "moved", "x", "psi", "still", "v", "w", "z", "th", "vz", "wh",
+            "f_ext", "t_ext", "fbend", "dacc", "racc", "x_ref", "dacc_prev", "racc_prev",
+            "defer")))
+        ti.root.dense(ti.i, C).place(self.cn, self.pn, self.pcn, self.floe_cell,
+                                     self.floe_slot)
         self.sorted_id = ti.field(ti.i32, shape=C)
         self.sorted_xyr = ti.Vector.field(3, float, shape=C)
         self.hull_invM = ti.Matrix.field(2, 2, float, shape=())

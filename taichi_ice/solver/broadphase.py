@@ -54,29 +54,9 @@ def vertical_rest(s: ti.template(), a):
 
 @ti.func
 def phase_predict_and_count(m: ti.template(), s: ti.template(), serial: ti.template()):
-    dt = m.prm[DT]
     ti.loop_config(serialize=serial)
     for a in range(s.si[N_LIVE]):
-        # no contact touched the floe last step: its impulse totals are still zero
-        if s.ninc[a] != 0 or m.gi[SKIP_STILL] == 0:
-            for q in ti.static(range(N_P)):
-                s.P[0, a, q] = 0
-                s.P[1, a, q] = 0
-        s.ninc[a] = 0
-        s.moved[a] = -1
-        s.cn[a] = 0
-        v = s.v[a] + dt * m.inv_m[a] * s.f_ext[a]
-        w = s.w[a] + dt * m.inv_i[a] * s.t_ext[a]
-        v, w = drag_update(m, s, a, v, w, dt)
-        # a floe at vertical rest stays there unless a contact moves it (its hydrostatic
-        # load is exactly zero): skip the immersed-volume computation
-        vz0 = s.vz[a]
-        wh0 = s.wh[a]
-        if m.gi[VERTICAL] == 1 and not vertical_rest(s, a):
-            vz0, wh0 = vertical_update(m, s, a, dt)
-        s.bk[a] = ti.Vector([v[0], v[1], vz0, wh0[0], wh0[1], w])
-        if s.still[a] == 0 or m.gi[SKIP_STILL] == 0:
-            floe_world(m, s, a)
+        predict_floe(m, s, a)
         if s.si[N_REBUILD] >= 1:
             # the lists are rebuilt this step: restart the sums (a pair whose cached
             # separation carries over is rebased on the old sums, see build_pair_list)
@@ -88,6 +68,33 @@ def phase_predict_and_count(m: ti.template(), s: ti.template(), serial: ti.templ
             c = cell_index(m, cx, cy)
             s.floe_cell[a] = c
             s.floe_slot[a] = ti.atomic_add(s.cell_count[c], 1)
+
+
+@ti.func
+def predict_floe(m: ti.template(), s: ti.template(), a):
+    """Floe ``a``'s prediction: impulse totals and contact counts cleared, velocities after
+    the external force, water drag and hydrostatics (``s.bk``), world geometry."""
+    dt = m.prm[DT]
+    # no contact touched the floe last step: its impulse totals are still zero
+    if s.ninc[a] != 0 or m.gi[SKIP_STILL] == 0:
+        for q in ti.static(range(N_P)):
+            s.P[0, a, q] = 0
+            s.P[1, a, q] = 0
+    s.ninc[a] = 0
+    s.moved[a] = -1
+    s.cn[a] = 0
+    v = s.v[a] + dt * m.inv_m[a] * s.f_ext[a]
+    w = s.w[a] + dt * m.inv_i[a] * s.t_ext[a]
+    v, w = drag_update(m, s, a, v, w, dt)
+    # a floe at vertical rest stays there unless a contact moves it (its hydrostatic
+    # load is exactly zero): skip the immersed-volume computation
+    vz0 = s.vz[a]
+    wh0 = s.wh[a]
+    if m.gi[VERTICAL] == 1 and not vertical_rest(s, a):
+        vz0, wh0 = vertical_update(m, s, a, dt)
+    s.bk[a] = ti.Vector([v[0], v[1], vz0, wh0[0], wh0[1], w])
+    if s.still[a] == 0 or m.gi[SKIP_STILL] == 0:
+        floe_world(m, s, a)
 
 
 @ti.func
@@ -109,12 +116,15 @@ def phase_global_scan_and_vessel_predict(m: ti.template(), s: ti.template()):
     ti.loop_config(serialize=True)
     for _ in range(1):
         s.si[N_UNITS] = 0  # the narrow phase lists this step's contact units
-        acc = 0
-        nl, _ll = grid_lines(m)
-        for r in range(nl):
-            t = s.row_total[r]
-            s.row_total[r] = acc
-            acc += t
+        if s.si[N_REBUILD] >= 1:
+            # line totals -> the first sorted position of each line (kept until the next
+            # rebuild: the streamed step walks the floes line by line)
+            acc = 0
+            nl, _ll = grid_lines(m)
+            for r in range(nl):
+                t = s.row_total[r]
+                s.row_total[r] = acc
+                acc += t
         vessel_predict(m, s)
 
 

@@ -378,31 +378,66 @@ def solve_all(m: ti.template(), s: ti.template(), iters):
     (about a megabyte at 64 000 floes) instead of streaming the whole list ``iters`` times.
     """
     nu = s.si[N_UNITS]
-    B = SCHED_BLOCK
-    nblk = (nu + B - 1) // B
-    for u in range(nu):
+    nblk = (nu + SCHED_BLOCK - 1) // SCHED_BLOCK
+    sched_begin(s, iters)
+    sched_mark(s, 0, nu)
+    sched_limits(s, 0, nblk, 0)
+    sched_run(m, s, iters, nblk)
+
+
+@ti.func
+def sched_begin(s: ti.template(), iters):
+    """Start the pass schedule of a step: no pass has solved a block yet."""
+    for it in range(iters):
+        s.front[it] = 0
+
+
+@ti.func
+def sched_mark(s: ti.template(), u0, u1):
+    """Record units ``u0 .. u1 - 1`` in ``s.blk_last`` (per body, the last block touching
+    it: final once every unit touching the body is listed)."""
+    for u in range(u0, u1):
         e = s.ul[u]
-        s.blk_last[e[UL_A]] = u // B
+        s.blk_last[e[UL_A]] = u // SCHED_BLOCK
         if e[UL_B] >= 0:
-            s.blk_last[e[UL_B]] = u // B
-    hi = 0
-    for j in range(nblk):
-        for u in range(j * B, ti.min(nu, (j + 1) * B)):
+            s.blk_last[e[UL_B]] = u // SCHED_BLOCK
+
+
+@ti.func
+def sched_limits(s: ti.template(), j0, j1, hi):
+    """``s.blk_hi`` of blocks ``j0 .. j1 - 1`` (the running maximum, over the blocks up to
+    each, of the last block touching one of their bodies), continuing from ``hi`` (that of
+    block ``j0 - 1``). Returns the running maximum. Every body of these blocks must have all
+    its units listed."""
+    nu = s.si[N_UNITS]
+    for j in range(j0, j1):
+        for u in range(j * SCHED_BLOCK, ti.min(nu, (j + 1) * SCHED_BLOCK)):
             e = s.ul[u]
             hi = ti.max(hi, s.blk_last[e[UL_A]])
             if e[UL_B] >= 0:
                 hi = ti.max(hi, s.blk_last[e[UL_B]])
         s.blk_hi[j] = hi
-    for it in range(iters):
-        s.front[it] = 0
-    while s.front[iters - 1] < nblk:
+    return hi
+
+
+@ti.func
+def sched_run(m: ti.template(), s: ti.template(), iters, nready):
+    """Let the passes take turns, one block each while it is allowed (:func:`solve_all`),
+    over the first ``nready`` blocks (those whose ``s.blk_hi`` is set), until none can go
+    on. Pass 0 may solve any of them; pass ``it`` block ``f`` once pass ``it - 1`` has
+    solved every block up to ``s.blk_hi[f]``."""
+    nu = s.si[N_UNITS]
+    go = 1
+    while go == 1:
+        go = 0
         for it in range(iters):
             f = s.front[it]
-            if f < nblk and (it == 0 or s.front[it - 1] > s.blk_hi[f]):
+            if f < nready and (it == 0 or s.front[it - 1] > s.blk_hi[f]):
                 first, rd, wr, skip_on = pass_setup(m, it)
-                for u in range(f * B, ti.min(nu, (f + 1) * B)):
+                for u in range(f * SCHED_BLOCK, ti.min(nu, (f + 1) * SCHED_BLOCK)):
                     solve_listed(m, s, u, it, first, rd, wr, skip_on)
                 s.front[it] = f + 1
+                go = 1
 
 
 @ti.func

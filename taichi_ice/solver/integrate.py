@@ -50,110 +50,117 @@ from .vessel import AREA_FIX
 
 @ti.func
 def phase_integrate(m: ti.template(), s: ti.template(), buf, serial: ti.template()):
-    dt = m.prm[DT]
     nlive = s.si[N_LIVE]
-    H = s.hull_index
-    tol = m.prm[SLEEP_TOL]
     ti.loop_config(serialize=serial)
     for a in range(ti.max(nlive, m.ncells_f[None])):
         if a < m.ncells_f[None]:
             s.cell_count[a] = 0
         if a < nlive:
-            # no contact touched the floe this step: its impulse totals are zero, its
-            # velocity is the predicted one (exactly what the totals would add to it)
-            v3 = ti.Vector([0.0, 0.0, 0.0])
-            w3 = ti.Vector([0.0, 0.0, 0.0])
-            vp3 = ti.Vector([0.0, 0.0, 0.0])
-            wp3 = ti.Vector([0.0, 0.0, 0.0])
-            if s.ninc[a] == 0:
-                v3, w3 = predicted_motion(m, s, a)
-            else:
-                v3, w3, vp3, wp3 = body_velocity(m, s, a, buf)
-            v = ti.Vector([v3[0], v3[1]])
-            w = w3[2]
-            s.v[a] = v
-            s.w[a] = w
-            x0 = s.x[a]
-            psi0 = s.psi[a]
-            z0 = s.z[a]
-            th0 = s.th[a]
-            xn = x0 + dt * (v + ti.Vector([vp3[0], vp3[1]]))
-            psin = psi0 + dt * (w + wp3[2])
-            vz = v3[2]
-            wh = ti.Vector([w3[0], w3[1]])
-            zn = z0 + dt * (vz + vp3[2])
-            thn = th0 + dt * (wh + ti.Vector([wp3[0], wp3[1]]))
-            # a floe is not allowed to turn over: the tilt stops at MAX_TILT
-            tn = thn.norm()
-            if tn > m.prm[MAX_TILT]:
-                e = thn / tn
-                thn = e * m.prm[MAX_TILT]
-                wr = wh.dot(e)
-                if wr > 0.0:
-                    wh -= wr * e
-            # vertical sleep: an untouched floe that has all but settled rests exactly
-            if (s.cn[a] == 0 and ti.abs(zn) < tol and ti.abs(thn[0]) < tol
-                    and ti.abs(thn[1]) < tol and ti.abs(vz) < tol and ti.abs(wh[0]) < tol
-                    and ti.abs(wh[1]) < tol):
-                zn = 0.0
-                thn = ti.Vector([0.0, 0.0])
-                vz = 0.0
-                wh = ti.Vector([0.0, 0.0])
-            s.vz[a] = vz
-            s.wh[a] = wh
-            s.x[a] = xn
-            s.psi[a] = psin
-            s.z[a] = zn
-            s.th[a] = thn
-            s.still[a] = 1 if (xn[0] == x0[0] and xn[1] == x0[1] and psin == psi0
-                               and thn[0] == th0[0] and thn[1] == th0[1]) else 0
-            dpsi = ti.abs(psin - psi0)
-            dth = (thn - th0).norm()
-            s.dacc[a] += (xn - x0).norm() + m.radius[a] * (dpsi + dth)
-            s.racc[a] += dpsi + dth
-            ti.atomic_max(s.dispmax[None], (xn - s.x_ref[a]).norm())
-            spd = v3.norm() + w3.norm() * m.radius[a]
-            if not (spd == spd):
-                ti.atomic_add(s.si[N_NAN], 1)
-            else:
-                ti.atomic_max(s.sd[MAX_SPD], spd)
-            # friction states, crushing diagnostics, the ice under the hull
-            s.pcn[a] = s.cn[a]
-            under = 0
-            for k in range(s.cn[a]):
-                rec = s.cf[a, k]
-                imp = s.ci[a, k]
-                s.pk[a, k] = s.ck[a, k]
-                bb = s.cb[a, k]
-                vb, wb, vpb, wpb = body_velocity(m, s, bb, buf)
-                if bb == H and s.si[MODE] == MODE_TOWING:
-                    vb = ti.Vector([s.v0[H][0], s.v0[H][1], 0.0])
-                    wb = ti.Vector([0.0, 0.0, s.w0[H]])
-                fa = ti.Vector([rec[FAX], rec[FAY], rec[FAZ]])
-                fb = ti.Vector([rec[FBX], rec[FBY], rec[FBZ]])
-                n = ti.Vector([rec[NX], rec[NY], rec[NZ]])
-                t1, t2 = tangent_basis(n)
-                dvc = point_velocity(v3, w3, fa) - point_velocity(vb, wb, fb)
-                vt1 = t1.dot(dvc)
-                vt2 = t2.dot(dvc)
-                sliding = 0.0
-                role = ti.cast(rec[FR], ti.i32)
-                if role > 0:
-                    lnt = imp[LN]
-                    if role == 2 and k + 1 < s.cn[a]:  # as in the solve: partner present
-                        lnt += s.ci[a, k + 1][LN]
-                    tl = ti.sqrt(imp[LT] * imp[LT] + imp[LT2] * imp[LT2])
-                    saturated = tl >= 0.999 * rec[MUS] * lnt
-                    if saturated and ti.sqrt(vt1 * vt1 + vt2 * vt2) > SLIDE_EPS:
-                        sliding = 1.0
-                s.pw[a, k] = ti.Vector([imp[LN], imp[LT], imp[LT2], sliding])
-                if rec[CAP] > 0.0:
-                    ratio = imp[LN] / rec[CAP]
-                    ti.atomic_max(s.sd[MAX_CRUSH], ratio)
-                    if ratio >= 1.0 - 1e-9:
-                        ti.atomic_add(s.si[N_CRUSH], 1)
-                if bb == H and rec[NZ] <= -0.999:
-                    under = 1
-            if under == 1:
-                ti.atomic_add(s.uacc[None], ti.cast(ti.round(m.area[a] * AREA_FIX), ti.i64))
-            bending_check(m, s, a)
+            integrate_floe(m, s, a, buf)
+
+
+@ti.func
+def integrate_floe(m: ti.template(), s: ti.template(), a, buf):
+    """Floe ``a``'s step (impulse totals in buffer ``buf``): velocities, pose, motion sums,
+    friction states and warm-start memory, diagnostics, bending check."""
+    dt = m.prm[DT]
+    H = s.hull_index
+    tol = m.prm[SLEEP_TOL]
+    # no contact touched the floe this step: its impulse totals are zero, its
+    # velocity is the predicted one (exactly what the totals would add to it)
+    v3 = ti.Vector([0.0, 0.0, 0.0])
+    w3 = ti.Vector([0.0, 0.0, 0.0])
+    vp3 = ti.Vector([0.0, 0.0, 0.0])
+    wp3 = ti.Vector([0.0, 0.0, 0.0])
+    if s.ninc[a] == 0:
+        v3, w3 = predicted_motion(m, s, a)
+    else:
+        v3, w3, vp3, wp3 = body_velocity(m, s, a, buf)
+    v = ti.Vector([v3[0], v3[1]])
+    w = w3[2]
+    s.v[a] = v
+    s.w[a] = w
+    x0 = s.x[a]
+    psi0 = s.psi[a]
+    z0 = s.z[a]
+    th0 = s.th[a]
+    xn = x0 + dt * (v + ti.Vector([vp3[0], vp3[1]]))
+    psin = psi0 + dt * (w + wp3[2])
+    vz = v3[2]
+    wh = ti.Vector([w3[0], w3[1]])
+    zn = z0 + dt * (vz + vp3[2])
+    thn = th0 + dt * (wh + ti.Vector([wp3[0], wp3[1]]))
+    # a floe is not allowed to turn over: the tilt stops at MAX_TILT
+    tn = thn.norm()
+    if tn > m.prm[MAX_TILT]:
+        e = thn / tn
+        thn = e * m.prm[MAX_TILT]
+        wr = wh.dot(e)
+        if wr > 0.0:
+            wh -= wr * e
+    # vertical sleep: an untouched floe that has all but settled rests exactly
+    if (s.cn[a] == 0 and ti.abs(zn) < tol and ti.abs(thn[0]) < tol
+            and ti.abs(thn[1]) < tol and ti.abs(vz) < tol and ti.abs(wh[0]) < tol
+            and ti.abs(wh[1]) < tol):
+        zn = 0.0
+        thn = ti.Vector([0.0, 0.0])
+        vz = 0.0
+        wh = ti.Vector([0.0, 0.0])
+    s.vz[a] = vz
+    s.wh[a] = wh
+    s.x[a] = xn
+    s.psi[a] = psin
+    s.z[a] = zn
+    s.th[a] = thn
+    s.still[a] = 1 if (xn[0] == x0[0] and xn[1] == x0[1] and psin == psi0
+                       and thn[0] == th0[0] and thn[1] == th0[1]) else 0
+    dpsi = ti.abs(psin - psi0)
+    dth = (thn - th0).norm()
+    s.dacc[a] += (xn - x0).norm() + m.radius[a] * (dpsi + dth)
+    s.racc[a] += dpsi + dth
+    ti.atomic_max(s.dispmax[None], (xn - s.x_ref[a]).norm())
+    spd = v3.norm() + w3.norm() * m.radius[a]
+    if not (spd == spd):
+        ti.atomic_add(s.si[N_NAN], 1)
+    else:
+        ti.atomic_max(s.sd[MAX_SPD], spd)
+    # friction states, crushing diagnostics, the ice under the hull
+    s.pcn[a] = s.cn[a]
+    under = 0
+    for k in range(s.cn[a]):
+        rec = s.cf[a, k]
+        imp = s.ci[a, k]
+        s.pk[a, k] = s.ck[a, k]
+        bb = s.cb[a, k]
+        vb, wb, vpb, wpb = body_velocity(m, s, bb, buf)
+        if bb == H and s.si[MODE] == MODE_TOWING:
+            vb = ti.Vector([s.v0[H][0], s.v0[H][1], 0.0])
+            wb = ti.Vector([0.0, 0.0, s.w0[H]])
+        fa = ti.Vector([rec[FAX], rec[FAY], rec[FAZ]])
+        fb = ti.Vector([rec[FBX], rec[FBY], rec[FBZ]])
+        n = ti.Vector([rec[NX], rec[NY], rec[NZ]])
+        t1, t2 = tangent_basis(n)
+        dvc = point_velocity(v3, w3, fa) - point_velocity(vb, wb, fb)
+        vt1 = t1.dot(dvc)
+        vt2 = t2.dot(dvc)
+        sliding = 0.0
+        role = ti.cast(rec[FR], ti.i32)
+        if role > 0:
+            lnt = imp[LN]
+            if role == 2 and k + 1 < s.cn[a]:  # as in the solve: partner present
+                lnt += s.ci[a, k + 1][LN]
+            tl = ti.sqrt(imp[LT] * imp[LT] + imp[LT2] * imp[LT2])
+            saturated = tl >= 0.999 * rec[MUS] * lnt
+            if saturated and ti.sqrt(vt1 * vt1 + vt2 * vt2) > SLIDE_EPS:
+                sliding = 1.0
+        s.pw[a, k] = ti.Vector([imp[LN], imp[LT], imp[LT2], sliding])
+        if rec[CAP] > 0.0:
+            ratio = imp[LN] / rec[CAP]
+            ti.atomic_max(s.sd[MAX_CRUSH], ratio)
+            if ratio >= 1.0 - 1e-9:
+                ti.atomic_add(s.si[N_CRUSH], 1)
+        if bb == H and rec[NZ] <= -0.999:
+            under = 1
+    if under == 1:
+        ti.atomic_add(s.uacc[None], ti.cast(ti.round(m.area[a] * AREA_FIX), ti.i64))
+    bending_check(m, s, a)

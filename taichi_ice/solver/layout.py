@@ -60,7 +60,11 @@ N_QUIET, N_UNITS = 8, 9
 #: whose cached separation a rebuild of the neighbour lists kept this period
 #: (:func:`.narrowphase.build_pair_list`)
 N_IDLE, N_KEPT = 10, 11
-N_SI = 12
+#: contact units with the vessel listed after the streamed step had taken the vessel's
+#: units as complete (:func:`.step.step_streamed`; 0 unless its bound on the vessel's
+#: reach is wrong); counted since the tank was made, never reset
+N_LATE = 12
+N_SI = 13
 MODE_TOWING, MODE_DYNAMIC = 0, 1
 # ---- state diagnostics (s.sd, reset per advance) -------------------------------------------
 MAX_PEN, MAX_CRUSH, MAX_SPD, MAX_HULL_PEN = 0, 1, 2, 3

@@ -774,88 +774,94 @@ def build_pair_list(m: ti.template(), s: ti.template(), a, keep):
 
 @ti.func
 def phase_narrowphase(m: ti.template(), s: ti.template(), serial: ti.template()):
-    margin = m.prm[MARGIN]
-    L = m.prm[TANK_L]
-    W = m.prm[TANK_W]
-    H = s.hull_index
     ti.loop_config(serialize=serial)
     for i in range(s.si[N_LIVE]):
         # floes in cell order: the contact units are then listed in space order, line by
         # line of the grid, which the solve's pass schedule needs (:func:`.contact.solve_all`)
-        a = s.sorted_id[i]
-        ca = m.nv[a]
-        pa = s.x[a]
-        ra = m.radius[a]
-        sa_skip = m.gi[SKIP_STILL]
-        sa_still = s.still[a] * sa_skip
-        if s.si[N_REBUILD] >= 1:
-            build_pair_list(m, s, a, s.si[N_REBUILD] == REBUILD_KEEP and sa_skip == 1)
-        for q in range(s.pn[a]):
-            b = s.pl[a, q]
-            cached = s.pe[a, q]
-            skip = 0
-            # separated last step and neither floe has moved since: still separated
-            if cached >= 0 and sa_still == 1 and s.still[b] == 1:
+        narrow_floe(m, s, s.sorted_id[i])
+
+
+@ti.func
+def narrow_floe(m: ti.template(), s: ti.template(), a):
+    """The narrow phase of floe ``a``: its neighbour list (when rebuilt), its pairs, the
+    hull and the walls; lists its contact units."""
+    margin = m.prm[MARGIN]
+    L = m.prm[TANK_L]
+    W = m.prm[TANK_W]
+    H = s.hull_index
+    ca = m.nv[a]
+    pa = s.x[a]
+    ra = m.radius[a]
+    sa_skip = m.gi[SKIP_STILL]
+    sa_still = s.still[a] * sa_skip
+    if s.si[N_REBUILD] >= 1:
+        build_pair_list(m, s, a, s.si[N_REBUILD] == REBUILD_KEEP and sa_skip == 1)
+    for q in range(s.pn[a]):
+        b = s.pl[a, q]
+        cached = s.pe[a, q]
+        skip = 0
+        # separated last step and neither floe has moved since: still separated
+        if cached >= 0 and sa_still == 1 and s.still[b] == 1:
+            skip = 1
+        elif cached >= 0 and m.gi[SKIP_STILL] == 1:
+            # motion bound: since the pair was found separated by ps[0], the separation
+            # tested (circle gap or SAT axis) fell by at most dD + dR * L
+            rec = s.ps[a, q]
+            dD = s.dacc[a] + s.dacc[b] - rec[1]
+            bound = rec[0] - dD
+            if cached < PE_APART:
+                lever = rec[3] + ra + m.radius[b] + dD
+                bound -= (s.racc[a] + s.racc[b] - rec[2]) * lever
+            if bound > margin + MOTION_SAFETY:
                 skip = 1
-            elif cached >= 0 and m.gi[SKIP_STILL] == 1:
-                # motion bound: since the pair was found separated by ps[0], the separation
-                # tested (circle gap or SAT axis) fell by at most dD + dR * L
-                rec = s.ps[a, q]
-                dD = s.dacc[a] + s.dacc[b] - rec[1]
-                bound = rec[0] - dD
-                if cached < PE_APART:
-                    lever = rec[3] + ra + m.radius[b] + dD
-                    bound -= (s.racc[a] + s.racc[b] - rec[2]) * lever
-                if bound > margin + MOTION_SAFETY:
+        dd = 0.0  # squared centre distance (when evaluated)
+        if skip == 0:
+            rb = m.radius[b]
+            d = s.x[b] - pa
+            rr = ra + rb + margin
+            dd = d.dot(d)
+            if dd >= rr * rr:
+                skip = 1
+                s.pe[a, q] = PE_APART
+                dn = d.norm()
+                s.ps[a, q] = ti.Vector([dn - ra - rb, s.dacc[a] + s.dacc[b],
+                                        s.racc[a] + s.racc[b], dn])
+            elif 0 <= cached < PE_APART:
+                sax = axis_separation(s, a, ca, b, m.nv[b], cached)
+                if sax > margin:
                     skip = 1
-            dd = 0.0  # squared centre distance (when evaluated)
-            if skip == 0:
-                rb = m.radius[b]
-                d = s.x[b] - pa
-                rr = ra + rb + margin
-                dd = d.dot(d)
-                if dd >= rr * rr:
-                    skip = 1
-                    s.pe[a, q] = PE_APART
-                    dn = d.norm()
-                    s.ps[a, q] = ti.Vector([dn - ra - rb, s.dacc[a] + s.dacc[b],
-                                            s.racc[a] + s.racc[b], dn])
-                elif 0 <= cached < PE_APART:
-                    sax = axis_separation(s, a, ca, b, m.nv[b], cached)
-                    if sax > margin:
-                        skip = 1
-                        s.ps[a, q] = ti.Vector([sax, s.dacc[a] + s.dacc[b],
-                                                s.racc[a] + s.racc[b], ti.sqrt(dd)])
-            if skip == 0:
-                cnt, n, p1, s1, p2, s2, refa, eb, axis, feat, sax = polygon_contact(
-                    s, a, ca, b, m.nv[b], margin)
-                s.pe[a, q] = axis
-                if axis >= 0:
                     s.ps[a, q] = ti.Vector([sax, s.dacc[a] + s.dacc[b],
                                             s.racc[a] + s.racc[b], ti.sqrt(dd)])
-                k0 = ((b + 2) * 2048 + feat) * 2
-                floe_pair_manifold(m, s, a, b, cnt, n, p1, s1, p2, s2, k0, k0 + 1)
-        if m.gi[HAS_HULL] == 1:
-            d = s.x[H] - pa
-            rr = ra + m.prm[HULL_R] + margin + m.prm[THICK]
-            if d.dot(d) < rr * rr:
-                hull_contacts(m, s, a, ca)
-        # tank walls: x = 0, x = L, y = 0, y = -W (one inlined copy, runtime loop)
-        for wl in range(4):
-            wn = ti.Vector([1.0, 0.0])
+        if skip == 0:
+            cnt, n, p1, s1, p2, s2, refa, eb, axis, feat, sax = polygon_contact(
+                s, a, ca, b, m.nv[b], margin)
+            s.pe[a, q] = axis
+            if axis >= 0:
+                s.ps[a, q] = ti.Vector([sax, s.dacc[a] + s.dacc[b],
+                                        s.racc[a] + s.racc[b], ti.sqrt(dd)])
+            k0 = ((b + 2) * 2048 + feat) * 2
+            floe_pair_manifold(m, s, a, b, cnt, n, p1, s1, p2, s2, k0, k0 + 1)
+    if m.gi[HAS_HULL] == 1:
+        d = s.x[H] - pa
+        rr = ra + m.prm[HULL_R] + margin + m.prm[THICK]
+        if d.dot(d) < rr * rr:
+            hull_contacts(m, s, a, ca)
+    # tank walls: x = 0, x = L, y = 0, y = -W (one inlined copy, runtime loop)
+    for wl in range(4):
+        wn = ti.Vector([1.0, 0.0])
+        d0 = 0.0
+        near = pa[0] - ra < margin
+        if wl == 1:
+            wn = ti.Vector([-1.0, 0.0])
+            d0 = -L
+            near = pa[0] + ra > L - margin
+        elif wl == 2:
+            wn = ti.Vector([0.0, -1.0])
             d0 = 0.0
-            near = pa[0] - ra < margin
-            if wl == 1:
-                wn = ti.Vector([-1.0, 0.0])
-                d0 = -L
-                near = pa[0] + ra > L - margin
-            elif wl == 2:
-                wn = ti.Vector([0.0, -1.0])
-                d0 = 0.0
-                near = pa[1] + ra > -margin
-            elif wl == 3:
-                wn = ti.Vector([0.0, 1.0])
-                d0 = -W
-                near = pa[1] - ra < -W + margin
-            if near:
-                wall_contacts(m, s, a, ca, wn, d0, margin, wl)
+            near = pa[1] + ra > -margin
+        elif wl == 3:
+            wn = ti.Vector([0.0, 1.0])
+            d0 = -W
+            near = pa[1] - ra < -W + margin
+        if near:
+            wall_contacts(m, s, a, ca, wn, d0, margin, wl)

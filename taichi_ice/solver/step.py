@@ -13,10 +13,12 @@ One time step is, in order:
    bending check (:mod:`.fracture`); then the vessel (:mod:`.vessel`).
 
 Two ways to run it, with the same arithmetic and bit-identical results (``fast_math`` is
-off): :func:`k_advance_serial` (the CPU default: up to ``n`` whole steps in one launch, every
-phase a serial loop) and :func:`k_step` (one parallel loop per phase: the GPU, or
-``solver.cpu_parallel``). Every reduction across threads is an integer or int64 fixed-point
-atomic, or an order-free ``atomic_max``, so results do not depend on thread scheduling.
+off): :func:`k_advance_serial` (the CPU default: up to ``n`` whole steps in one launch, on
+one thread, the phases streamed over the grid lines by :func:`step_streamed` so that a
+floe's data are fetched from memory about once per step) and :func:`k_step` (one parallel
+loop per phase, one phase after the other: the GPU, or ``solver.cpu_parallel``). Every
+reduction across threads is an integer or int64 fixed-point atomic, or an order-free
+``atomic_max``, so results do not depend on thread scheduling.
 """
 
 import taichi as ti
@@ -26,23 +28,35 @@ from .broadphase import (
     phase_predict_and_count,
     phase_row_scan,
     phase_scatter,
+    predict_floe,
 )
-from .contact import phase_solve, solve_all
-from .integrate import phase_integrate
+from .contact import phase_solve, sched_begin, sched_limits, sched_mark, sched_run, solve_all
+from .integrate import integrate_floe, phase_integrate
 from .layout import (
+    CELL,
+    GRID_COLS,
+    GRID_X0,
+    GRID_Y0,
     H_NUPREV,
     H_UNDER,
     H_VERT,
+    HAS_HULL,
+    HULL_R,
     KE_FIX,
+    MARGIN,
     N_CRUSH,
     N_FLAG,
     N_HACC,
     N_IDLE,
     N_KEPT,
+    N_LATE,
+    N_LIVE,
     N_OVERFLOW,
     N_QUIET,
+    N_REBUILD,
     N_SD,
     N_SI,
+    N_UNITS,
     R_HACC,
     R_KE,
     R_PSI,
@@ -53,15 +67,20 @@ from .layout import (
     R_W,
     R_X,
     R_Y,
+    SCHED_BLOCK,
+    SKIN,
     TAU_N,
     TAU_X,
     TAU_Y,
+    THICK,
     TOW_R,
     TOW_X,
     TOW_Y,
+    UL_B,
     VERTICAL,
+    grid_lines,
 )
-from .narrowphase import phase_narrowphase
+from .narrowphase import narrow_floe, phase_narrowphase
 from .vessel import phase_vessel
 
 
@@ -95,9 +114,10 @@ def k_advance_serial(m: ti.template(), s: ti.template(), nsteps: ti.i32, iters: 
                      stop_on_flag: ti.i32) -> ti.i32:
     """Up to ``nsteps`` whole time steps in one launch, every phase on one thread.
 
-    The phases, their order and their arithmetic are those of :func:`k_step` (the Jacobi
-    passes become a runtime loop, so this compiles once whatever ``iters``); the fixed-point
-    reductions make the result bit-identical to the threaded path. With ``stop_on_flag``
+    The phases and their arithmetic are those of :func:`k_step`, streamed over the grid
+    lines (:func:`step_streamed`; the Jacobi passes become a runtime loop, so this compiles
+    once whatever ``iters``); the fixed-point reductions make the result bit-identical to
+    the threaded path. With ``stop_on_flag``
     the launch returns after the first step that flags a floe for breaking, so that the host
     splits it before the next step. Returns ``2 * steps_done + flagged``.
 
@@ -109,15 +129,7 @@ def k_advance_serial(m: ti.template(), s: ti.template(), nsteps: ti.i32, iters: 
     ti.loop_config(serialize=True)
     for _ in range(nsteps):
         if stop == 0:
-            phase_predict_and_count(m, s, True)
-            phase_row_scan(m, s, True)
-            phase_global_scan_and_vessel_predict(m, s)
-            phase_scatter(m, s, True)
-            phase_narrowphase(m, s, True)
-            solve_all(m, s, iters)
-            buf = (iters + 1) % 2
-            phase_integrate(m, s, buf, True)
-            phase_vessel(m, s, buf)
+            step_streamed(m, s, iters)
             done += 1
             if stop_on_flag != 0 and s.si[N_FLAG] > 0:
                 stop = 1
@@ -125,6 +137,142 @@ def k_advance_serial(m: ti.template(), s: ti.template(), nsteps: ti.i32, iters: 
     if s.si[N_FLAG] > 0:
         flagged = 1
     return 2 * done + flagged
+
+
+@ti.func
+def hull_last_line(m: ti.template(), s: ti.template()):
+    """The last grid line (:func:`.layout.grid_lines`) that can hold a floe touching the
+    vessel this step; -1 without a vessel.
+
+    A floe touches the hull only if its centre is within ``r + HULL_R + margin + h`` of the
+    vessel's reference point (the narrow phase's test), and its radius ``r`` is at most half
+    a cell. Its line is that of its cell at the last rebuild of the neighbour lists, and it
+    has moved at most half the skin since (else the lists would have been rebuilt). One line
+    more covers the rounding."""
+    last = -1
+    if m.gi[HAS_HULL] == 1:
+        nl, _ll = grid_lines(m)
+        H = s.hull_index
+        h = m.prm[CELL]
+        p = s.x[H][1] - m.prm[GRID_Y0]
+        if m.gi[GRID_COLS] == 1:
+            p = s.x[H][0] - m.prm[GRID_X0]
+        reach = m.prm[HULL_R] + 0.5 * h + m.prm[MARGIN] + m.prm[THICK] + 0.5 * m.prm[SKIN]
+        c = ti.cast(ti.floor((p + reach) / h), ti.i32) + 1
+        last = ti.max(0, ti.min(nl - 1, c))
+    return last
+
+
+@ti.func
+def touches_hull(s: ti.template(), a):
+    """Floe ``a`` has a contact with the vessel this step."""
+    t = 0
+    for k in range(s.cn[a]):
+        if s.cb[a, k] == s.hull_index:
+            t = 1
+    return t
+
+
+@ti.func
+def step_streamed(m: ti.template(), s: ti.template(), iters):
+    """One whole step on one thread, its phases streamed over the grid lines: the result of
+    the phases one after the other (:func:`k_step`), bit for bit.
+
+    After the prediction (every floe) the floes are visited line by line of the grid (the
+    narrow phase's cell order). After the narrow phase of line ``L``:
+
+    * every floe of lines ``<= L - 1`` has all its contact units listed (its neighbours lie
+      within one line), and so have the bodies of the units listed up to line ``L - 2``;
+      those units' complete blocks get their limits (:func:`.contact.sched_limits`) and the
+      Jacobi passes go on over them (:func:`.contact.sched_run`). Blocks from the first one
+      with a vessel unit on wait until the narrow phase is past the vessel
+      (:func:`hull_last_line`);
+    * a line ``Li`` is integrated once the last pass has solved every unit listed up to line
+      ``Li + 2`` (all units of its floes and of their partners) and the narrow phase is past
+      line ``Li + 1`` (no later floe reads its pose). A floe touching the vessel waits for
+      the end of the step (the vessel's totals are final only then); those are integrated in
+      index order, so the breaking flags keep their order.
+
+    So each floe's data are read from memory about once per step instead of once per
+    phase. Every unit sees the inputs of the pass-by-pass order, and integration is per
+    floe (its reductions are fixed point or order-free maxima)."""
+    rebuild = s.si[N_REBUILD]
+    if rebuild >= 1:
+        # the floes' cells (and so the order of the walk) come from every floe's prediction
+        phase_predict_and_count(m, s, True)
+    phase_row_scan(m, s, True)
+    phase_global_scan_and_vessel_predict(m, s)
+    phase_scatter(m, s, True)
+    nl, _ll = grid_lines(m)
+    nlive = s.si[N_LIVE]
+    H = s.hull_index
+    B = SCHED_BLOCK
+    buf = (iters + 1) % 2
+    last = iters - 1
+    hull_last = hull_last_line(m, s)
+    sched_begin(s, iters)
+    marked = 0  # units recorded in s.blk_last
+    nready = 0  # blocks with their limits set
+    hi = 0
+    hull_blk = 1 << 30  # the first block with a vessel unit
+    nint = 0  # lines integrated
+    npred = 0  # lines predicted
+    if rebuild >= 1:
+        npred = nl
+    for L in range(nl):
+        # predicted one line ahead: the narrow phase of line L reads its neighbours'
+        while npred < nl and npred <= L + 1:
+            k1 = nlive
+            if npred + 1 < nl:
+                k1 = s.row_total[npred + 1]
+            for i in range(s.row_total[npred], k1):
+                predict_floe(m, s, s.sorted_id[i])
+            npred += 1
+        i1 = nlive
+        if L + 1 < nl:
+            i1 = s.row_total[L + 1]
+        for i in range(s.row_total[L], i1):
+            narrow_floe(m, s, s.sorted_id[i])
+        nu = s.si[N_UNITS]
+        s.line_units[L] = nu
+        for u in range(marked, nu):
+            if s.ul[u][UL_B] == H:
+                hull_blk = ti.min(hull_blk, u // B)
+                if L > hull_last:
+                    ti.atomic_add(s.si[N_LATE], 1)
+        sched_mark(s, marked, nu)
+        marked = nu
+        nb = (nu + B - 1) // B
+        if L + 1 < nl:
+            nb = 0
+            if L >= 2:
+                nb = s.line_units[L - 2] // B
+            if L < hull_last:
+                nb = ti.min(nb, hull_blk)
+        if nb > nready:
+            hi = sched_limits(s, nready, nb, hi)
+            nready = nb
+        sched_run(m, s, iters, nready)
+        while nint < nl and (nint + 2 <= L or L + 1 == nl):
+            need = s.line_units[ti.min(nint + 2, nl - 1)]
+            if s.front[last] * B < need:
+                break
+            j1 = nlive
+            if nint + 1 < nl:
+                j1 = s.row_total[nint + 1]
+            for i in range(s.row_total[nint], j1):
+                a = s.sorted_id[i]
+                s.defer[a] = touches_hull(s, a)
+                if s.defer[a] == 0:
+                    integrate_floe(m, s, a, buf)
+            nint += 1
+    for a in range(nlive):
+        if s.defer[a] == 1:
+            integrate_floe(m, s, a, buf)
+    if rebuild >= 1:
+        for c in range(m.ncells_f[None]):
+            s.cell_count[c] = 0
+    phase_vessel(m, s, buf)
 
 
 @ti.kernel

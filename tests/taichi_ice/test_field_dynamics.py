@@ -80,7 +80,8 @@ def test_grid_equals_brute_force(seed, serial):
     tank.close()
 
 
-def _tow_run(cpu_parallel=False, flexural_strength=None, with_stats=False, skip_still=True):
+def _tow_run(cpu_parallel=False, flexural_strength=None, with_stats=False, skip_still=True,
+             mode="towing"):
     from taichi_ice import SolverParams
     from taichi_ice.bench import remove_overlapping_floes
     from taichi_ice.hull import drillship_hull
@@ -96,30 +97,41 @@ def _tow_run(cpu_parallel=False, flexural_strength=None, with_stats=False, skip_
                    solver=SolverParams(cpu_parallel=cpu_parallel))
     if not skip_still:
         tank.m.gi[K.SKIP_STILL] = 0
-    tank.reset_vessel(eta, [0.3, 0.0, 0.0], mode="towing")
-    res = [tank.advance(0.5) for _ in range(4)]
+    tank.reset_vessel(eta, [0.3, 0.0, 0.0], mode=mode)
+    # dp: a surge force and a yaw moment, so the ice's impulses on the vessel feed
+    # back into its velocity within the step (the vessel is then a body of the solve)
+    tau = None if mode == "towing" else [2.0e3, 0.0, 5.0e2]
+    res = [tank.advance(0.5, tau_b=tau) for _ in range(4)]
     loads = [r.tau_ice_b for r in res]
     snap = tank.snapshot()
     stats = dict(execution=tank.execution, steps=tank.step_count,
-                 splits=sum(r.splits for r in res), n_floes=tank.n_floes)
+                 splits=sum(r.splits for r in res), n_floes=tank.n_floes,
+                 late=int(tank.s.si.to_numpy()[K.N_LATE]))
     tank.close()
     if with_stats:
         return snap, np.array(loads), stats
     return snap, np.array(loads)
 
 
-@pytest.mark.parametrize("flexural_strength", [None, 3.0e2],
-                         ids=["no-breaking", "thin-ice-breaking"])
-def test_serial_path_equals_threaded_path(flexural_strength):
-    """The one-thread path (whole periods in one launch, the CPU default) and the threaded
-    path (one parallel loop per phase) compute the same arithmetic with order-free
-    fixed-point reductions: bit-identical poses, velocities and hull loads. The weak-ice case
-    also checks that the serial launch stops after a step that flags a floe, so the splits
-    (and thus the floe count) are the same as when the host checks after every step."""
-    s1, l1, st1 = _tow_run(False, flexural_strength, with_stats=True)
-    s2, l2, st2 = _tow_run(True, flexural_strength, with_stats=True)
+@pytest.mark.parametrize("flexural_strength,mode", [(None, "towing"), (3.0e2, "towing"),
+                                                    (None, "dp")],
+                         ids=["no-breaking", "thin-ice-breaking", "dp-vessel"])
+def test_serial_path_equals_threaded_path(flexural_strength, mode):
+    """The one-thread path (whole periods in one launch, the CPU default: the phases of a
+    step streamed over the grid lines, :func:`taichi_ice.solver.step.step_streamed`) and the
+    threaded path (one parallel loop per phase, one phase after the other) compute the same
+    arithmetic with order-free fixed-point reductions: bit-identical poses, velocities and
+    hull loads. The weak-ice case also checks that the serial launch stops after a step that
+    flags a floe, so the splits (and thus the floe count) are the same as when the host
+    checks after every step; the DP case, a vessel whose velocity the ice changes
+    within the step (the floes touching it are integrated at the end of the streamed step).
+    No contact with the vessel came after the streamed step took the vessel's contacts as
+    complete (its bound on the vessel's reach held)."""
+    s1, l1, st1 = _tow_run(False, flexural_strength, with_stats=True, mode=mode)
+    s2, l2, st2 = _tow_run(True, flexural_strength, with_stats=True, mode=mode)
     assert (st1["execution"], st2["execution"]) == ("cpu-serial", "cpu-threaded")
     assert st1["steps"] == st2["steps"] == 200
+    assert st1["late"] == 0
     assert np.abs(l1).max() > 0.0
     if flexural_strength is not None:
         assert st1["splits"] > 0
