@@ -58,16 +58,23 @@ def phase_predict_and_count(m: ti.template(), s: ti.template(), serial: ti.templ
     for a in range(s.si[N_LIVE]):
         predict_floe(m, s, a)
         if s.si[N_REBUILD] >= 1:
-            # the lists are rebuilt this step: restart the sums (a pair whose cached
-            # separation carries over is rebased on the old sums, see build_pair_list)
-            s.dacc_prev[a] = s.dacc[a]
-            s.racc_prev[a] = s.racc[a]
-            s.dacc[a] = 0.0
-            s.racc[a] = 0.0
-            cx, cy = cell_of(m, s.x[a])
-            c = cell_index(m, cx, cy)
-            s.floe_cell[a] = c
-            s.floe_slot[a] = ti.atomic_add(s.cell_count[c], 1)
+            count_floe(m, s, a)
+
+
+@ti.func
+def count_floe(m: ti.template(), s: ti.template(), a):
+    """The lists are rebuilt this step: restart floe ``a``'s motion sums (a pair whose
+    cached separation carries over is rebased on the old sums, see
+    :func:`.narrowphase.build_pair_list`) and count it into its grid cell. Independent of
+    :func:`predict_floe` (neither reads what the other writes)."""
+    s.dacc_prev[a] = s.dacc[a]
+    s.racc_prev[a] = s.racc[a]
+    s.dacc[a] = 0.0
+    s.racc[a] = 0.0
+    cx, cy = cell_of(m, s.x[a])
+    c = cell_index(m, cx, cy)
+    s.floe_cell[a] = c
+    s.floe_slot[a] = ti.atomic_add(s.cell_count[c], 1)
 
 
 @ti.func

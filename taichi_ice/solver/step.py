@@ -24,6 +24,7 @@ reduction across threads is an integer or int64 fixed-point atomic, or an order-
 import taichi as ti
 
 from .broadphase import (
+    count_floe,
     phase_global_scan_and_vessel_predict,
     phase_predict_and_count,
     phase_row_scan,
@@ -198,8 +199,9 @@ def step_streamed(m: ti.template(), s: ti.template(), iters):
     floe (its reductions are fixed point or order-free maxima)."""
     rebuild = s.si[N_REBUILD]
     if rebuild >= 1:
-        # the floes' cells (and so the order of the walk) come from every floe's prediction
-        phase_predict_and_count(m, s, True)
+        # the order of the walk: every floe's cell first (the prediction does not need it)
+        for a in range(s.si[N_LIVE]):
+            count_floe(m, s, a)
     phase_row_scan(m, s, True)
     phase_global_scan_and_vessel_predict(m, s)
     phase_scatter(m, s, True)
@@ -217,8 +219,6 @@ def step_streamed(m: ti.template(), s: ti.template(), iters):
     hull_blk = 1 << 30  # the first block with a vessel unit
     nint = 0  # lines integrated
     npred = 0  # lines predicted
-    if rebuild >= 1:
-        npred = nl
     for L in range(nl):
         # predicted one line ahead: the narrow phase of line L reads its neighbours'
         while npred < nl and npred <= L + 1:
@@ -253,22 +253,30 @@ def step_streamed(m: ti.template(), s: ti.template(), iters):
             hi = sched_limits(s, nready, nb, hi)
             nready = nb
         sched_run(m, s, iters, nready)
-        while nint < nl and (nint + 2 <= L or L + 1 == nl):
-            need = s.line_units[ti.min(nint + 2, nl - 1)]
-            if s.front[last] * B < need:
-                break
+        # integrate the lines that are done; after the last line, "line" nl: the floes that
+        # waited, in index order (one call site: every inlined copy costs compile time)
+        while nint <= nl and (nint + 2 <= L or L + 1 == nl):
+            walk = 1
+            j0 = 0
             j1 = nlive
-            if nint + 1 < nl:
-                j1 = s.row_total[nint + 1]
-            for i in range(s.row_total[nint], j1):
-                a = s.sorted_id[i]
-                s.defer[a] = touches_hull(s, a)
-                if s.defer[a] == 0:
+            if nint < nl:
+                if s.front[last] * B < s.line_units[ti.min(nint + 2, nl - 1)]:
+                    break
+                j0 = s.row_total[nint]
+                if nint + 1 < nl:
+                    j1 = s.row_total[nint + 1]
+            else:
+                walk = 0
+            for i in range(j0, j1):
+                a = i
+                go = s.defer[a]
+                if walk == 1:
+                    a = s.sorted_id[i]
+                    go = 1 - touches_hull(s, a)
+                    s.defer[a] = 1 - go
+                if go == 1:
                     integrate_floe(m, s, a, buf)
             nint += 1
-    for a in range(nlive):
-        if s.defer[a] == 1:
-            integrate_floe(m, s, a, buf)
     if rebuild >= 1:
         for c in range(m.ncells_f[None]):
             s.cell_count[c] = 0
