@@ -118,9 +118,9 @@ def k_advance_serial(m: ti.template(), s: ti.template(), nsteps: ti.i32, iters: 
     The phases and their arithmetic are those of :func:`k_step`, streamed over the grid
     lines (:func:`step_streamed`; the Jacobi passes become a runtime loop, so this compiles
     once whatever ``iters``); the fixed-point reductions make the result bit-identical to
-    the threaded path. With ``stop_on_flag``
-    the launch returns after the first step that flags a floe for breaking, so that the host
-    splits it before the next step. Returns ``2 * steps_done + flagged``.
+    the threaded path. With ``stop_on_flag`` the launch returns after the first step that
+    flags a floe for breaking, so that the host splits it before the next step. Returns
+    ``2 * steps_done + flagged``.
 
     Why one thread: on a small CPU a parallel loop costs 15-40 us to dispatch and to join,
     and the woken worker threads often start late; a step has ``iters + 5`` such loops.
@@ -165,6 +165,15 @@ def hull_last_line(m: ti.template(), s: ti.template()):
 
 
 @ti.func
+def line_span(s: ti.template(), L, nl, nlive):
+    """Sorted positions ``[start, end)`` of the floes of grid line ``L`` (of ``nl``)."""
+    end = nlive
+    if L + 1 < nl:
+        end = s.row_total[L + 1]
+    return s.row_total[L], end
+
+
+@ti.func
 def touches_hull(s: ti.template(), a):
     """Floe ``a`` has a contact with the vessel this step."""
     t = 0
@@ -179,8 +188,10 @@ def step_streamed(m: ti.template(), s: ti.template(), iters):
     """One whole step on one thread, its phases streamed over the grid lines: the result of
     the phases one after the other (:func:`k_step`), bit for bit.
 
-    After the prediction (every floe) the floes are visited line by line of the grid (the
-    narrow phase's cell order). After the narrow phase of line ``L``:
+    On a rebuild step every floe is first counted into its cell (that gives the order of
+    the walk). Then the floes are visited line by line of the grid (the narrow phase's cell
+    order), each predicted one line ahead of its narrow phase (which reads its neighbours'
+    predictions). After the narrow phase of line ``L``:
 
     * every floe of lines ``<= L - 1`` has all its contact units listed (its neighbours lie
       within one line), and so have the bodies of the units listed up to line ``L - 2``;
@@ -222,16 +233,12 @@ def step_streamed(m: ti.template(), s: ti.template(), iters):
     for L in range(nl):
         # predicted one line ahead: the narrow phase of line L reads its neighbours'
         while npred < nl and npred <= L + 1:
-            k1 = nlive
-            if npred + 1 < nl:
-                k1 = s.row_total[npred + 1]
-            for i in range(s.row_total[npred], k1):
+            k0, k1 = line_span(s, npred, nl, nlive)
+            for i in range(k0, k1):
                 predict_floe(m, s, s.sorted_id[i])
             npred += 1
-        i1 = nlive
-        if L + 1 < nl:
-            i1 = s.row_total[L + 1]
-        for i in range(s.row_total[L], i1):
+        i0, i1 = line_span(s, L, nl, nlive)
+        for i in range(i0, i1):
             narrow_floe(m, s, s.sorted_id[i])
         nu = s.si[N_UNITS]
         s.line_units[L] = nu
@@ -262,9 +269,7 @@ def step_streamed(m: ti.template(), s: ti.template(), iters):
             if nint < nl:
                 if s.front[last] * B < s.line_units[ti.min(nint + 2, nl - 1)]:
                     break
-                j0 = s.row_total[nint]
-                if nint + 1 < nl:
-                    j1 = s.row_total[nint + 1]
+                j0, j1 = line_span(s, nint, nl, nlive)
             else:
                 walk = 0
             for i in range(j0, j1):
