@@ -207,9 +207,18 @@ class State:
         self.dacc_prev = ti.field(float)
         self.racc_prev = ti.field(float)
         self.dispmax = ti.field(float, shape=())
-        self.cb = _slot_major(ti.i32, C, max_contacts)
-        self.cf = _slot_major(K.NCF, C, max_contacts)
-        self.ci = _slot_major(K.NCI, C, max_contacts)  # the impulses of each contact
+        #: the contact records, flat: floe ``a``'s ``cn[a]`` contacts this step lie at
+        #: ``cbase[a] .. cbase[a] + cn[a] - 1`` (:func:`.solver.narrowphase.contact_base`).
+        #: The serial step packs them in the order the narrow phase lists them, so every
+        #: phase reads them as one stream (the slot-major layout they replace had a stream per
+        #: slot); the threaded path gives floe ``a`` the fixed range from ``a * max_contacts``
+        self.max_contacts = int(max_contacts)
+        CK = C * self.max_contacts
+        self.cbase = ti.field(ti.i32)
+        self.pbase = ti.field(ti.i32)  # cbase of the previous step (warm start)
+        self.cb = ti.field(ti.i32, shape=CK)
+        self.cf = ti.Vector.field(K.NCF, float, shape=CK)
+        self.ci = ti.Vector.field(K.NCI, float, shape=CK)  # the impulses of each contact
         #: this step's contact units, what the solve's passes loop over (layout.UL_A ..)
         self.ul = ti.Vector.field(4, ti.i32, shape=C * max_contacts)
         #: the serial pass schedule (solver.contact.solve_all): per body the last block of
@@ -218,10 +227,13 @@ class State:
         self.blk_last = ti.field(ti.i32, shape=NB)
         self.blk_hi = ti.field(ti.i32, shape=(C * max_contacts) // K.SCHED_BLOCK + 1)
         self.front = ti.field(ti.i32, shape=256)  # solver.iterations is at most 200
-        self.ck = _slot_major(ti.i32, C, max_contacts)  # feature keys
+        self.ck = ti.field(ti.i32, shape=CK)  # feature keys
         self.pcn = ti.field(ti.i32)  # previous step's contacts (warm start)
-        self.pk = _slot_major(ti.i32, C, max_contacts)
-        self.pw = _slot_major(4, C, max_contacts)
+        #: the warm-start memory, flat like the records, one buffer per step parity
+        #: (``si[N_PAR]``): the streamed step integrates a floe (writing this step's memory)
+        #: before the narrow phase of later floes has read the previous step's
+        self.pk = ti.field(ti.i32, shape=(2, CK))
+        self.pw = ti.Vector.field(4, float, shape=(2, CK))
         self.cell_count = ti.field(ti.i32, shape=model.ncells)
         self.cell_start = ti.field(ti.i32, shape=model.ncells)
         self.row_total = ti.field(ti.i32, shape=model.ncy)
@@ -238,8 +250,8 @@ class State:
             "bk", "ninc", "moved", "x", "psi", "still", "v", "w", "z", "th", "vz", "wh",
             "f_ext", "t_ext", "fbend", "dacc", "racc", "x_ref", "dacc_prev", "racc_prev",
             "defer")))
-        ti.root.dense(ti.i, C).place(self.cn, self.pn, self.pcn, self.floe_cell,
-                                     self.floe_slot)
+        ti.root.dense(ti.i, C).place(self.cn, self.pn, self.pcn, self.cbase, self.pbase,
+                                     self.floe_cell, self.floe_slot)
         self.sorted_id = ti.field(ti.i32, shape=C)
         self.sorted_xyr = ti.Vector.field(3, float, shape=C)
         self.hull_invM = ti.Matrix.field(2, 2, float, shape=())

@@ -566,15 +566,15 @@ class IceTank:
         impulse, the two friction impulses (N s: along the horizontal tangent and along
         ``n x t1``), crushing cap (N s)."""
         n = self.n_floes
-        cn = self.s.cn.to_numpy()[:n]
-        cb = self.s.cb.to_numpy()[:n]
-        cf = self.s.cf.to_numpy()[:n]
-        ci = self.s.ci.to_numpy()[:n]
-        kk = np.arange(cb.shape[1])[None, :] < cn[:, None]
-        a = np.nonzero(kk)[0]
-        rec = cf[kk]
-        imp = ci[kk]
-        return dict(a=a, b=cb[kk], normal=rec[:, [K.NX, K.NY, K.NZ]],
+        cn = self.s.cn.to_numpy()[:n].astype(np.int64)
+        base = self.s.cbase.to_numpy()[:n].astype(np.int64)
+        # floe a's records are cbase[a] .. cbase[a] + cn[a] - 1 of the flat arrays
+        a = np.repeat(np.arange(n), cn)
+        first = np.repeat(np.cumsum(cn) - cn, cn)
+        idx = np.repeat(base, cn) + (np.arange(a.size) - first)
+        rec = self.s.cf.to_numpy()[idx]
+        imp = self.s.ci.to_numpy()[idx]
+        return dict(a=a, b=self.s.cb.to_numpy()[idx], normal=rec[:, [K.NX, K.NY, K.NZ]],
                     point=rec[:, [K.PX, K.PY, K.PZ]], separation=rec[:, K.SEP],
                     impulse_n=imp[:, K.LN], impulse_t=imp[:, [K.LT, K.LT2]],
                     cap=rec[:, K.CAP])

@@ -19,8 +19,10 @@ from .layout import (
     GRID_X0,
     GRID_Y0,
     MARGIN,
+    N_CTOP,
     N_LIVE,
     N_P,
+    N_PAR,
     N_REBUILD,
     N_UNITS,
     NCX,
@@ -123,6 +125,8 @@ def phase_global_scan_and_vessel_predict(m: ti.template(), s: ti.template()):
     ti.loop_config(serialize=True)
     for _ in range(1):
         s.si[N_UNITS] = 0  # the narrow phase lists this step's contact units
+        s.si[N_CTOP] = 0  # and packs their records (serial path)
+        s.si[N_PAR] = 1 - s.si[N_PAR]  # the warm-start buffer this step writes
         if s.si[N_REBUILD] >= 1:
             # line totals -> the first sorted position of each line (kept until the next
             # rebuild: the streamed step walks the floes line by line)

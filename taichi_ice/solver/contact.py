@@ -116,10 +116,10 @@ def normal_residuals(m: ti.template(), rec, n, an, bn, va, wa, vpa, wpa, vb, wb,
 
 
 @ti.func
-def contact_rows(m: ti.template(), s: ti.template(), a, b, k, first):
-    """Contact ``k`` of floe ``a`` (other body ``b``): its record, frame and effective masses
+def contact_rows(m: ti.template(), s: ti.template(), a, b, c, first):
+    """Contact record ``c`` of floe ``a`` (other body ``b``): the record, frame and effective masses
     (computed, and stored in the record, in the first pass of a step)."""
-    rec = s.cf[a, k]
+    rec = s.cf[c]
     n, an, bn = normal_frame(rec)
     fa = ti.Vector([rec[FAX], rec[FAY], rec[FAZ]])
     fb = ti.Vector([rec[FBX], rec[FBY], rec[FBZ]])
@@ -131,9 +131,9 @@ def contact_rows(m: ti.template(), s: ti.template(), a, b, k, first):
         kn = safe_inv(body_eff_mass_rn(m, s, a, n, an) + body_eff_mass_rn(m, s, b, n, bn))
         kt = safe_inv(body_eff_mass(m, s, a, fa, t1) + body_eff_mass(m, s, b, fb, t1))
         kt2 = safe_inv(body_eff_mass(m, s, a, fa, t2) + body_eff_mass(m, s, b, fb, t2))
-        s.cf[a, k][KN] = kn
-        s.cf[a, k][KT] = kt
-        s.cf[a, k][KT2] = kt2
+        s.cf[c][KN] = kn
+        s.cf[c][KT] = kt
+        s.cf[c][KT2] = kt2
     return rec, n, an, bn, fa, fb, t1, t2, kn, kt, kt2
 
 
@@ -190,7 +190,7 @@ def all_zero(imp):
 
 
 @ti.func
-def solve_unit(m: ti.template(), s: ti.template(), a, b, k, two, first, it, rd, wr, lazy):
+def solve_unit(m: ti.template(), s: ti.template(), a, b, c, two, first, it, rd, wr, lazy):
     """The unit's update (:func:`update_unit`), or, with ``lazy`` (a shortcut, never in the
     first pass, which computes the effective masses), nothing for an *open* unit: every
     impulse and increment of its points zero and every point staying open
@@ -201,26 +201,26 @@ def solve_unit(m: ti.template(), s: ti.template(), a, b, k, two, first, it, rd, 
     va, wa, vpa, wpa = body_velocity(m, s, a, rd)
     vb, wb, vpb, wpb = body_velocity(m, s, b, rd)
     idle = False
-    if lazy and all_zero(s.ci[a, k]):
-        idle = stays_open(m, s.cf[a, k], va, wa, vpa, wpa, vb, wb, vpb, wpb)
+    if lazy and all_zero(s.ci[c]):
+        idle = stays_open(m, s.cf[c], va, wa, vpa, wpa, vb, wb, vpb, wpb)
         if idle and two:
-            idle = all_zero(s.ci[a, k + 1]) and stays_open(m, s.cf[a, k + 1], va, wa, vpa,
+            idle = all_zero(s.ci[c + 1]) and stays_open(m, s.cf[c + 1], va, wa, vpa,
                                                            wpa, vb, wb, vpb, wpb)
     now = False
     if idle:
         ti.atomic_add(s.si[N_IDLE], 1)
     else:
-        now = update_unit(m, s, a, b, k, two, first, it, wr, va, wa, vpa, wpa, vb, wb, vpb,
+        now = update_unit(m, s, a, b, c, two, first, it, wr, va, wa, vpa, wpa, vb, wb, vpb,
                           wpb)
     return now
 
 
 @ti.func
-def update_unit(m: ti.template(), s: ti.template(), a, b, k, two, first, it, wr, va, wa, vpa,
+def update_unit(m: ti.template(), s: ti.template(), a, b, c, two, first, it, wr, va, wa, vpa,
                 wpa, vb, wb, vpb, wpb):
-    """One Jacobi update of a contact unit of floe ``a``: the single point in slot ``k``
-    (``two`` false), or the two-point manifold in slots ``k`` (role 2: it carries the patch
-    friction rows) and ``k + 1`` (role 0) against the same body ``b``.
+    """One Jacobi update of a contact unit of floe ``a``: the single point in record ``c``
+    (``two`` false), or the two-point manifold in records ``c`` (role 2: it carries the patch
+    friction rows) and ``c + 1`` (role 0) against the same body ``b``.
 
     Both bodies' velocities and pseudo-velocities (``va .. wpb``) come from the read buffer,
     read once for the unit (:func:`solve_unit`). Each point has its own normal row and split
@@ -231,8 +231,8 @@ def update_unit(m: ti.template(), s: ti.template(), a, b, k, two, first, it, wr,
     and a unit that changed an impulse marks both bodies in ``s.moved`` (:func:`solve_pass`).
     One inlined copy serves both kinds of unit (compile time). Returns whether an impulse
     changed."""
-    rec1, n1, an1, bn1, fa, fb, t1, t2, kn1, kt, kt2 = contact_rows(m, s, a, b, k, first)
-    imp1 = s.ci[a, k]
+    rec1, n1, an1, bn1, fa, fb, t1, t2, kn1, kt, kt2 = contact_rows(m, s, a, b, c, first)
+    imp1 = s.ci[c]
     ln1, dln1, lp1, dlp1 = normal_and_split(m, rec1, imp1, n1, an1, bn1, kn1, va, wa, vpa, wpa,
                                             vb, wb, vpb, wpb)
     zero3 = ti.Vector([0.0, 0.0, 0.0])
@@ -248,8 +248,8 @@ def update_unit(m: ti.template(), s: ti.template(), a, b, k, two, first, it, wr,
     pp2 = 0.0
     if two:
         rec2, n2b, an2b, bn2b, _fa2, _fb2, _t12, _t22, kn2, _kt2, _kt22 = contact_rows(
-            m, s, a, b, k + 1, first)
-        imp2 = s.ci[a, k + 1]
+            m, s, a, b, c + 1, first)
+        imp2 = s.ci[c + 1]
         n2 = n2b
         an2 = an2b
         bn2 = bn2b
@@ -258,7 +258,7 @@ def update_unit(m: ti.template(), s: ti.template(), a, b, k, two, first, it, wr,
                                                 wpa, vb, wb, vpb, wpb)
         pn2 = imp2[DN]
         pp2 = imp2[DP]
-        s.ci[a, k + 1] = ti.Vector([ln2, 0.0, 0.0, lp2, dln2, 0.0, 0.0, dlp2])
+        s.ci[c + 1] = ti.Vector([ln2, 0.0, 0.0, lp2, dln2, 0.0, 0.0, dlp2])
     lt = imp1[LT]
     lt2 = imp1[LT2]
     dlt = 0.0
@@ -266,7 +266,7 @@ def update_unit(m: ti.template(), s: ti.template(), a, b, k, two, first, it, wr,
     if ti.cast(rec1[FR], ti.i32) > 0:
         lt, lt2, dlt, dlt2 = friction_cone(rec1, imp1, ln1 + ln2_old, t1, t2, fa, fb, kt, kt2,
                                            va, wa, vb, wb)
-    s.ci[a, k] = ti.Vector([ln1, lt, lt2, lp1, dln1, dlt, dlt2, dlp1])
+    s.ci[c] = ti.Vector([ln1, lt, lt2, lp1, dln1, dlt, dlt2, dlp1])
     now = dln1 != 0.0 or dln2 != 0.0 or dlt != 0.0 or dlt2 != 0.0 or dlp1 != 0.0 or dlp2 != 0.0
     en1 = dln1 + imp1[DN]
     en2 = dln2 + pn2
@@ -351,7 +351,7 @@ def solve_listed(m: ti.template(), s: ti.template(), u, it, first, rd, wr, skip_
         ti.atomic_add(s.si[N_QUIET], 1)
     else:
         two = (fl & UL_TWO) != 0 and k + 1 < s.cn[a]
-        now = solve_unit(m, s, a, b, k, two, first, it, rd, wr, skip_on)
+        now = solve_unit(m, s, a, b, s.cbase[a] + k, two, first, it, rd, wr, skip_on)
         q = UL_QUIET
         if now:
             q = 0

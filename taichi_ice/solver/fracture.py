@@ -45,22 +45,23 @@ from .layout import (
 @ti.func
 def hull_side_vertical_force(s: ti.template(), a, dt):
     """Vertical force (N, < 0 down) of the hull's side faces on floe ``a`` this step and the
-    slot of its strongest hull contact (-1: none)."""
+    record (``s.cf`` index) of its strongest hull contact (-1: none)."""
     fz = 0.0
     best = 0.0
     kb = -1
     H = s.hull_index
-    for k in range(s.cn[a]):
-        if s.cb[a, k] == H:
-            rec = s.cf[a, k]
+    c0 = s.cbase[a]
+    for c in range(c0, c0 + s.cn[a]):
+        if s.cb[c] == H:
+            rec = s.cf[c]
             if rec[NZ] > -0.999:
-                imp = s.ci[a, k]
+                imp = s.ci[c]
                 n = ti.Vector([rec[NX], rec[NY], rec[NZ]])
                 _t1, t2 = tangent_basis(n)
                 fz += (imp[LN] * n[2] + imp[LT2] * t2[2]) / dt
                 if imp[LN] > best:
                     best = imp[LN]
-                    kb = k
+                    kb = c
     return fz, kb
 
 
@@ -81,7 +82,7 @@ def bending_check(m: ti.template(), s: ti.template(), a):
     if kb >= 0 and -f > m.break_cap[a]:
         q = ti.atomic_add(s.si[N_FLAG], 1)
         if q < s.flag_id.shape[0]:
-            rec = s.cf[a, kb]
+            rec = s.cf[kb]
             nh = ti.Vector([rec[NX], rec[NY]])
             ln = nh.norm()
             if ln > 0.0:

@@ -35,6 +35,7 @@ from .layout import (
     N_CRUSH,
     N_LIVE,
     N_NAN,
+    N_PAR,
     NX,
     NY,
     NZ,
@@ -126,12 +127,16 @@ def integrate_floe(m: ti.template(), s: ti.template(), a, buf):
         ti.atomic_max(s.sd[MAX_SPD], spd)
     # friction states, crushing diagnostics, the ice under the hull
     s.pcn[a] = s.cn[a]
+    c0 = s.cbase[a]
+    s.pbase[a] = c0
+    wr = s.si[N_PAR]
     under = 0
     for k in range(s.cn[a]):
-        rec = s.cf[a, k]
-        imp = s.ci[a, k]
-        s.pk[a, k] = s.ck[a, k]
-        bb = s.cb[a, k]
+        c = c0 + k
+        rec = s.cf[c]
+        imp = s.ci[c]
+        s.pk[wr, c] = s.ck[c]
+        bb = s.cb[c]
         vb, wb, vpb, wpb = body_velocity(m, s, bb, buf)
         if bb == H and s.si[MODE] == MODE_TOWING:
             vb = ti.Vector([s.v0[H][0], s.v0[H][1], 0.0])
@@ -148,12 +153,12 @@ def integrate_floe(m: ti.template(), s: ti.template(), a, buf):
         if role > 0:
             lnt = imp[LN]
             if role == 2 and k + 1 < s.cn[a]:  # as in the solve: partner present
-                lnt += s.ci[a, k + 1][LN]
+                lnt += s.ci[c + 1][LN]
             tl = ti.sqrt(imp[LT] * imp[LT] + imp[LT2] * imp[LT2])
             saturated = tl >= 0.999 * rec[MUS] * lnt
             if saturated and ti.sqrt(vt1 * vt1 + vt2 * vt2) > SLIDE_EPS:
                 sliding = 1.0
-        s.pw[a, k] = ti.Vector([imp[LN], imp[LT], imp[LT2], sliding])
+        s.pw[wr, c] = ti.Vector([imp[LN], imp[LT], imp[LT2], sliding])
         if rec[CAP] > 0.0:
             ratio = imp[LN] / rec[CAP]
             ti.atomic_max(s.sd[MAX_CRUSH], ratio)

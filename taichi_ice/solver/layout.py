@@ -64,7 +64,10 @@ N_IDLE, N_KEPT = 10, 11
 #: units as complete (:func:`.step.step_streamed`; 0 unless its bound on the vessel's
 #: reach is wrong); counted since the tank was made, never reset
 N_LATE = 12
-N_SI = 13
+#: the step's parity (the warm-start buffer the integration writes, ``s.pk[N_PAR]``) and the
+#: contact records the serial narrow phase has packed so far (``s.cbase``)
+N_PAR, N_CTOP = 13, 14
+N_SI = 15
 MODE_TOWING, MODE_DYNAMIC = 0, 1
 # ---- state diagnostics (s.sd, reset per advance) -------------------------------------------
 MAX_PEN, MAX_CRUSH, MAX_SPD, MAX_HULL_PEN = 0, 1, 2, 3
@@ -86,7 +89,7 @@ N_REP = R_KE + 1
 # ---- impulse slots (s.P[buf, b, q]) --------------------------------------------------------
 PX_, PY_, LZ_, QX_, QY_, QZ_, PZ_, LX_, LY_, QPZ_, QLX_, QLY_ = range(12)
 N_P = 12
-# ---- contact record (s.cf[a, k] vector) ----------------------------------------------------
+# ---- contact record (s.cf[c] vector, c = s.cbase[a] + k) ---------------------------------
 #: what the solve reads (slots 0 .. 22; it writes only KN, KT, KT2, in its first pass): the
 #: 3-D normal ``n``, the angular parts of the normal row ``r_a x n`` and ``r_b x n`` (``r``:
 #: the point's offset from each body's origin; ``n . v_rel = n . (v_a - v_b) + w_a . (r_a x
@@ -97,7 +100,7 @@ NX, NY, NZ, AAX, AAY, AAZ, ABX, ABY, ABZ, FAX, FAY, FAZ, FBX, FBY, FBZ = range(1
 SEP, TGT, CAP, MUS, FR, KN, KT, KT2 = range(15, 23)
 PX, PY, PZ = range(23, 26)
 NCF = 26
-# ---- contact impulses (s.ci[a, k] vector: the part of a contact the solve rewrites) ------
+# ---- contact impulses (s.ci[c] vector: the part of a contact the solve rewrites) ------
 #: accumulated normal, two friction and the pseudo impulses, then their last-pass increments
 LN, LT, LT2, LP, DN, DTG, DTG2, DP = range(8)
 NCI = 8

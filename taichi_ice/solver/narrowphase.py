@@ -87,10 +87,12 @@ from .layout import (
     MUS_II,
     MUS_IV,
     MUS_IW,
+    N_CTOP,
     N_KEPT,
     N_LIVE,
     N_OVERFLOW,
     N_PAIR_OVF,
+    N_PAR,
     N_REBUILD,
     N_UNITS,
     NCF,
@@ -356,9 +358,10 @@ def write_contact(m: ti.template(), s: ti.template(), a, b, n, p, sep, length, n
     previous step's contact with the same key (owned by ``a``) warm-start this one.
     """
     k = s.cn[a]
-    if k < s.cf.shape[1]:
+    if k < s.max_contacts:
+        c = s.cbase[a] + k
         s.cn[a] = k + 1
-        s.cb[a, k] = b
+        s.cb[c] = b
         dt = m.prm[DT]
         ra = p - body_origin(m, s, a)
         rb = p - body_origin(m, s, b)
@@ -407,9 +410,11 @@ def write_contact(m: ti.template(), s: ti.template(), a, b, n, p, sep, length, n
         wn = 0.0
         wt = 0.0
         wt2 = 0.0
+        pb = s.pbase[a]
+        rd = 1 - s.si[N_PAR]
         for kk in range(s.pcn[a]):
-            if s.pk[a, kk] == key:
-                w2 = s.pw[a, kk]
+            if s.pk[rd, pb + kk] == key:
+                w2 = s.pw[rd, pb + kk]
                 if w2[3] > 0.5:
                     rec[MUS] = mud
                 wn = ti.min(w2[0], cap)
@@ -421,12 +426,12 @@ def write_contact(m: ti.template(), s: ti.template(), a, b, n, p, sep, length, n
                         sc = lim / tl
                     wt = w2[1] * sc
                     wt2 = w2[2] * sc
-        s.ck[a, k] = key
-        s.cf[a, k] = rec
+        s.ck[c] = key
+        s.cf[c] = rec
         if role > 0:  # a single point, or the first of a manifold: a unit of the solve
             u = ti.atomic_add(s.si[N_UNITS], 1)
             s.ul[u] = ti.Vector([a, k, b, UL_TWO if role == 2 else 0])
-        s.ci[a, k] = ti.Vector([wn, wt, wt2, 0.0, 0.0, 0.0, 0.0, 0.0])
+        s.ci[c] = ti.Vector([wn, wt, wt2, 0.0, 0.0, 0.0, 0.0, 0.0])
         if wn != 0.0 or wt != 0.0 or wt2 != 0.0:
             # into both buffers: the solve's first pass then adds only its own increments
             # (the two buffers start equal, what its quiet-unit skip needs; see .contact)
@@ -778,13 +783,26 @@ def phase_narrowphase(m: ti.template(), s: ti.template(), serial: ti.template())
     for i in range(s.si[N_LIVE]):
         # floes in cell order: the contact units are then listed in space order, line by
         # line of the grid, which the solve's pass schedule needs (:func:`.contact.solve_all`)
-        narrow_floe(m, s, s.sorted_id[i])
+        narrow_floe(m, s, s.sorted_id[i], serial)
 
 
 @ti.func
-def narrow_floe(m: ti.template(), s: ti.template(), a):
+def contact_base(s: ti.template(), a, serial: ti.template()):
+    """Where floe ``a``'s contact records start this step (``s.cbase``): on one thread,
+    right after those of the floes before it in the walk (the records of a step are then
+    one packed stream in the order the units are listed); in a parallel loop, the fixed
+    range ``a * max_contacts ..`` (no thread waits on another; the arithmetic is the same)."""
+    if ti.static(serial):
+        s.cbase[a] = s.si[N_CTOP]
+    else:
+        s.cbase[a] = a * s.max_contacts
+
+
+@ti.func
+def narrow_floe(m: ti.template(), s: ti.template(), a, serial: ti.template()):
     """The narrow phase of floe ``a``: its neighbour list (when rebuilt), its pairs, the
-    hull and the walls; lists its contact units."""
+    hull and the walls; lists its contact units (records from :func:`contact_base`)."""
+    contact_base(s, a, serial)
     margin = m.prm[MARGIN]
     L = m.prm[TANK_L]
     W = m.prm[TANK_W]
@@ -841,11 +859,18 @@ def narrow_floe(m: ti.template(), s: ti.template(), a):
                                         s.racc[a] + s.racc[b], ti.sqrt(dd)])
             k0 = ((b + 2) * 2048 + feat) * 2
             floe_pair_manifold(m, s, a, b, cnt, n, p1, s1, p2, s2, k0, k0 + 1)
+    # the streamed step defers the integration of a floe with a vessel contact to the end of
+    # the step (the vessel's totals are final only then): hull contacts are written here only
+    touch = 0
     if m.gi[HAS_HULL] == 1:
         d = s.x[H] - pa
         rr = ra + m.prm[HULL_R] + margin + m.prm[THICK]
         if d.dot(d) < rr * rr:
+            c0 = s.cn[a]
             hull_contacts(m, s, a, ca)
+            if s.cn[a] > c0:
+                touch = 1
+    s.defer[a] = touch
     # tank walls: x = 0, x = L, y = 0, y = -W (one inlined copy, runtime loop)
     for wl in range(4):
         wn = ti.Vector([1.0, 0.0])
@@ -865,3 +890,5 @@ def narrow_floe(m: ti.template(), s: ti.template(), a):
             near = pa[1] - ra < -W + margin
         if near:
             wall_contacts(m, s, a, ca, wn, d0, margin, wl)
+    if ti.static(serial):
+        s.si[N_CTOP] += s.cn[a]  # the next floe's records follow these

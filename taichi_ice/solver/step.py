@@ -174,16 +174,6 @@ def line_span(s: ti.template(), L, nl, nlive):
 
 
 @ti.func
-def touches_hull(s: ti.template(), a):
-    """Floe ``a`` has a contact with the vessel this step."""
-    t = 0
-    for k in range(s.cn[a]):
-        if s.cb[a, k] == s.hull_index:
-            t = 1
-    return t
-
-
-@ti.func
 def step_streamed(m: ti.template(), s: ti.template(), iters):
     """One whole step on one thread, its phases streamed over the grid lines: the result of
     the phases one after the other (:func:`k_step`), bit for bit.
@@ -239,7 +229,7 @@ def step_streamed(m: ti.template(), s: ti.template(), iters):
             npred += 1
         i0, i1 = line_span(s, L, nl, nlive)
         for i in range(i0, i1):
-            narrow_floe(m, s, s.sorted_id[i])
+            narrow_floe(m, s, s.sorted_id[i], True)
         nu = s.si[N_UNITS]
         s.line_units[L] = nu
         for u in range(marked, nu):
@@ -274,12 +264,9 @@ def step_streamed(m: ti.template(), s: ti.template(), iters):
                 walk = 0
             for i in range(j0, j1):
                 a = i
-                go = s.defer[a]
                 if walk == 1:
                     a = s.sorted_id[i]
-                    go = 1 - touches_hull(s, a)
-                    s.defer[a] = 1 - go
-                if go == 1:
+                if s.defer[a] == 1 - walk:
                     integrate_floe(m, s, a, buf)
             nint += 1
     if rebuild >= 1:

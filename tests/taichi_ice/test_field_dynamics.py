@@ -217,3 +217,51 @@ def test_motion_bound_skip_is_exact_in_a_moving_field():
     for k in ("position_t", "angle", "velocity_t", "omega", "heave", "roll", "pitch"):
         assert np.array_equal(s1[k], s2[k]), k
     assert r1.max_penetration == r2.max_penetration
+
+
+def _walled_run(cpu_parallel):
+    """A stirred packed field driven against the tank's walls: floe-floe and wall contacts."""
+    from taichi_ice import SolverParams
+
+    f = packed_field(seed=5)
+    tank = IceTank(f, None, tank=TankParams(10.0, 5.0), ice=IceParams(restitution=0.1),
+                   solver=SolverParams(cpu_parallel=cpu_parallel))
+    rng = np.random.default_rng(7)
+    n = f.n_floes
+    x = np.asarray(f.position_t)
+    # every floe pushed towards its nearest wall (plus noise), so the walls carry load
+    centre = np.array([5.0, -2.5])
+    tank.set_floe_velocity(0.1 * np.sign(x - centre) + rng.normal(0, 0.03, (n, 2)),
+                           rng.normal(0, 0.3, n))
+    res = tank.advance(1.0)
+    contacts = tank.contacts()
+    records = dict(base=tank.s.cbase.to_numpy()[:n].astype(np.int64),
+                   cn=tank.s.cn.to_numpy()[:n].astype(np.int64),
+                   top=int(tank.s.si.to_numpy()[K.N_CTOP]),
+                   order=tank.s.sorted_id.to_numpy()[:n], per_floe=tank.s.max_contacts)
+    snap = tank.snapshot()
+    tank.close()
+    return snap, res, contacts, records
+
+
+def test_contact_records_packed_and_equal_across_paths():
+    """The contact records are flat arrays: the serial step packs each floe's records right
+    after those of the floe before it in the walk (cell order), the threaded path gives
+    floe ``a`` the fixed range ``a * max_contacts ..``. Packed, the ranges of the floes in
+    walk order follow each other without gap or overlap and end at the packed count
+    (an overlap would let one floe's records overwrite another's: a wall contact counted
+    late did so once). Both layouts hold the same contacts, bit for bit, and the same run."""
+    s1, r1, c1, p1 = _walled_run(False)
+    s2, r2, c2, p2 = _walled_run(True)
+    assert np.count_nonzero(c1["b"] == -1) > 10  # the walls carry contacts
+    assert np.count_nonzero(c1["b"] >= 0) > 100  # and so do floe pairs
+    order = p1["order"]
+    base, cn = p1["base"][order], p1["cn"][order]
+    assert base[0] == 0 and np.array_equal(base[1:], (base + cn)[:-1])
+    assert base[-1] + cn[-1] == p1["top"] == cn.sum()
+    assert np.array_equal(p2["base"], np.arange(p2["base"].size) * p2["per_floe"])
+    for k in c1:
+        assert np.array_equal(c1[k], c2[k]), k
+    for k in ("position_t", "angle", "velocity_t", "omega", "heave", "roll", "pitch"):
+        assert np.array_equal(s1[k], s2[k]), k
+    assert r1.max_penetration == r2.max_penetration
