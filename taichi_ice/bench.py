@@ -89,7 +89,7 @@ def run_bench(n_floes: int, seconds: float = 5.0, dt: float = 0.01, arch: str = 
     if stir > 0.0:
         rng = np.random.default_rng(seed + 1)
         n = tank.n_floes
-        r = tank.m.radius.to_numpy()[:n].astype(np.float64)
+        r = tank._to_user(tank.m.radius.to_numpy()[:n].astype(np.float64))
         tank.set_floe_velocity(rng.normal(0.0, stir, (n, 2)), rng.normal(0.0, 1.0, n) * stir / r)
     tank.advance(warmup_steps * dt)
     steps = int(round(seconds / dt))

@@ -169,6 +169,17 @@ def _release(key, pair, token):
     _POOL.setdefault(key, []).append(pair)
 
 
+def _walk_order(pos: np.ndarray, cell: float, ncx: int, ncy: int, width: float,
+                grid_cols: bool) -> np.ndarray:
+    """Floe indices in the order of the solver's walk: by grid cell, line by line
+    (:func:`.solver.layout.cell_index`: lines along the shorter side), in index order within a
+    cell. The cells are those of :func:`.solver.broadphase.cell_of` (origin ``(0, -W)``)."""
+    cx = np.clip(np.floor(pos[:, 0] / cell), 0, ncx - 1).astype(np.int64)
+    cy = np.clip(np.floor((pos[:, 1] + width) / cell), 0, ncy - 1).astype(np.int64)
+    key = cx * ncy + cy if grid_cols else cy * ncx + cx
+    return np.argsort(key, kind="stable")
+
+
 def _plane_gradient(th) -> np.ndarray:
     """Height gradient of a mid-plane tilted by the rotation vector ``(th_x, th_y)``."""
     a = math.hypot(float(th[0]), float(th[1]))
@@ -255,6 +266,17 @@ class IceTank:
         cells_cap = _bucket(ncx * ncy, 16384)
         # the grid's lines run along the shorter side (solver.layout.cell_index)
         grid_cols = ncx >= ncy
+        # the floes are stored in the order the solver walks them (cell by cell, line by
+        # line of the grid), so that its phases read every per-floe array as a stream; the
+        # API speaks the field's order (_user: stored index -> the caller's index)
+        pos0 = np.asarray(field.position_t, dtype=np.float64).reshape(n0, 2)
+        order = _walk_order(pos0, cell, ncx, ncy, W, grid_cols)
+        v, nv, mass, inertia, area, radius, k_rot = (
+            a[order] for a in (v, nv, mass, inertia, area, radius, k_rot))
+        pos0 = pos0[order]
+        angle0 = np.asarray(field.angle, dtype=np.float64).reshape(n0)[order]
+        self._user = np.arange(cap + 1)
+        self._user[:n0] = order
         lines_cap = _bucket(ncy if not grid_cols else ncx, 128)
         key = (runtime_token(), cap, mv_cap, kh_cap, cells_cap, lines_cap,
                S.max_contacts_per_floe, S.max_splits_per_step, S.max_pairs_per_floe)
@@ -355,11 +377,11 @@ class IceTank:
         # ---- fill the state ----
         NB = cap + 1
         x = np.zeros((NB, 2))
-        x[:n0] = np.asarray(field.position_t, dtype=np.float64)
+        x[:n0] = pos0
         x[cap] = (-1.0e3, -1.0e3) if not self.has_hull else (0.0, 0.0)
         s.x.from_numpy(x)
         psi = np.zeros(NB)
-        psi[:n0] = np.asarray(field.angle, dtype=np.float64)
+        psi[:n0] = angle0
         s.psi.from_numpy(psi)
         for f in (s.v, s.v0, s.f_ext):
             f.from_numpy(np.zeros((NB, 2)))
@@ -448,6 +470,18 @@ class IceTank:
         """Live floes."""
         return int(self.s.si[K.N_LIVE])
 
+    def _to_user(self, a: np.ndarray) -> np.ndarray:
+        """A per-floe array of the live floes in stored order -> the caller's order (the
+        field's order; floes made by breaking follow, in the order they were made)."""
+        n = self.n_floes
+        out = np.empty_like(a[:n])
+        out[self._user[:n]] = a[:n]
+        return out
+
+    def _from_user(self, a: np.ndarray) -> np.ndarray:
+        """The inverse of :meth:`_to_user`."""
+        return np.asarray(a)[self._user[:self.n_floes]]
+
     # ------------------------------------------------------------------ vessel
     def reset_vessel(self, eta_t, nu_b=(0.0, 0.0, 0.0), mode: str = "towing", *,
                      tau_b=None) -> None:
@@ -488,11 +522,11 @@ class IceTank:
         if not np.all(np.isfinite(vt)):
             raise ValueError("velocity_t must be finite")
         v = self.s.v.to_numpy()
-        v[:n] = vt
+        v[:n] = self._from_user(vt)
         self.s.v.from_numpy(v)
         if omega is not None:
             w = self.s.w.to_numpy()
-            w[:n] = np.asarray(omega, dtype=np.float64).reshape(n)
+            w[:n] = self._from_user(np.asarray(omega, dtype=np.float64).reshape(n))
             self.s.w.from_numpy(w)
 
     def set_floe_vertical(self, heave=None, tilt=None, heave_rate=None, tilt_rate=None) -> None:
@@ -514,7 +548,7 @@ class IceTank:
                 raise ValueError(f"tilt: |tilt| must be <= solver.max_tilt_deg = "
                                  f"{self.solver.max_tilt_deg} deg")
             cur = fld.to_numpy()
-            cur[:n] = arr
+            cur[:n] = self._from_user(arr)
             fld.from_numpy(cur)
         s.still.fill(0)
 
@@ -524,11 +558,11 @@ class IceTank:
         (Test and scenario hook; the water loads are computed separately.)"""
         n = self.n_floes
         f = np.zeros((self.capacity + 1, 2))
-        f[:n] = np.asarray(force_t, dtype=np.float64).reshape(n, 2)
+        f[:n] = self._from_user(np.asarray(force_t, dtype=np.float64).reshape(n, 2))
         self.s.f_ext.from_numpy(f)
         t = np.zeros(self.capacity + 1)
         if torque is not None:
-            t[:n] = np.asarray(torque, dtype=np.float64).reshape(n)
+            t[:n] = self._from_user(np.asarray(torque, dtype=np.float64).reshape(n))
         self.s.t_ext.from_numpy(t)
 
     def snapshot(self) -> dict:
@@ -543,19 +577,20 @@ class IceTank:
         psi = self.s.psi.to_numpy()
         v = self.s.v.to_numpy()
         w = self.s.w.to_numpy()
-        th = self.s.th.to_numpy()[:n].astype(np.float64)
+        u = self._to_user
+        th = u(self.s.th.to_numpy()[:n].astype(np.float64))
         return dict(
             t=self.t,
-            heave=self.s.z.to_numpy()[:n].astype(np.float64),
+            heave=u(self.s.z.to_numpy()[:n].astype(np.float64)),
             roll=th[:, 0].copy(), pitch=th[:, 1].copy(),
-            heave_rate=self.s.vz.to_numpy()[:n].astype(np.float64),
-            tilt_rate=self.s.wh.to_numpy()[:n].astype(np.float64),
-            position_t=x[:n].astype(np.float64), angle=psi[:n].astype(np.float64),
-            velocity_t=v[:n].astype(np.float64), omega=w[:n].astype(np.float64),
-            n_vertices=self.m.nv.to_numpy()[:n],
-            vertices_local=self.m.verts.to_numpy()[:n, :self._mv].astype(np.float64),
-            area=self.m.area.to_numpy()[:n].astype(np.float64),
-            mass=self.m.mass.to_numpy()[:n].astype(np.float64),
+            heave_rate=u(self.s.vz.to_numpy()[:n].astype(np.float64)),
+            tilt_rate=u(self.s.wh.to_numpy()[:n].astype(np.float64)),
+            position_t=u(x[:n].astype(np.float64)), angle=u(psi[:n].astype(np.float64)),
+            velocity_t=u(v[:n].astype(np.float64)), omega=u(w[:n].astype(np.float64)),
+            n_vertices=u(self.m.nv.to_numpy()[:n]),
+            vertices_local=u(self.m.verts.to_numpy()[:n, :self._mv].astype(np.float64)),
+            area=u(self.m.area.to_numpy()[:n].astype(np.float64)),
+            mass=u(self.m.mass.to_numpy()[:n].astype(np.float64)),
             vessel_eta_t=np.array([x[H, 0], x[H, 1], psi[H]], dtype=np.float64),
             vessel_velocity_t=np.array([v[H, 0], v[H, 1], w[H]], dtype=np.float64),
         )
@@ -572,9 +607,15 @@ class IceTank:
         a = np.repeat(np.arange(n), cn)
         first = np.repeat(np.cumsum(cn) - cn, cn)
         idx = np.repeat(base, cn) + (np.arange(a.size) - first)
+        # in the caller's floe numbering (a wall is -1, the vessel ``capacity``), by owner
+        b = self.s.cb.to_numpy()[idx].astype(np.int64)
+        a = self._user[a]
+        b = np.where(b >= 0, self._user[np.maximum(b, 0)], b)
+        by = np.argsort(a, kind="stable")
+        a, b, idx = a[by], b[by], idx[by]
         rec = self.s.cf.to_numpy()[idx]
         imp = self.s.ci.to_numpy()[idx]
-        return dict(a=a, b=self.s.cb.to_numpy()[idx], normal=rec[:, [K.NX, K.NY, K.NZ]],
+        return dict(a=a, b=b, normal=rec[:, [K.NX, K.NY, K.NZ]],
                     point=rec[:, [K.PX, K.PY, K.PZ]], separation=rec[:, K.SEP],
                     impulse_n=imp[:, K.LN], impulse_t=imp[:, [K.LT, K.LT2]],
                     cap=rec[:, K.CAP])
@@ -785,7 +826,7 @@ class IceTank:
         for j in order:
             a = int(ids[j])
             fz = float(ff[j, K.FL_FZ])
-            ev = BreakEvent(self.t, a, fz, float(cap_all[a]), -1, "skipped")
+            ev = BreakEvent(self.t, int(self._user[a]), fz, float(cap_all[a]), -1, "skipped")
             if nlive >= self.max_floes:
                 ev.status = "capacity_full"
                 self.skipped_splits += 1
