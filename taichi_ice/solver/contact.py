@@ -37,11 +37,9 @@ from .layout import (
     ABX,
     ABY,
     ABZ,
-    BETA,
     CAP,
     DN,
     DP,
-    DT,
     DTG,
     DTG2,
     FAX,
@@ -67,9 +65,10 @@ from .layout import (
     NY,
     NZ,
     SCHED_BLOCK,
-    SEP,
     SKIP_STILL,
-    SLOP,
+    T1X,
+    T1Y,
+    TGP,
     TGT,
     UL_A,
     UL_B,
@@ -82,7 +81,6 @@ from .layout import (
     body_eff_mass_rn,
     body_velocity,
     point_velocity,
-    tangent_basis,
 )
 
 
@@ -111,8 +109,7 @@ def normal_residuals(m: ti.template(), rec, n, an, bn, va, wa, vpa, wpa, vb, wb,
     these are negative (:func:`normal_and_split`, :func:`stays_open`)."""
     vn = n.dot(va - vb) + wa.dot(an) - wb.dot(bn)
     vpn = n.dot(vpa - vpb) + wpa.dot(an) - wpb.dot(bn)
-    tgt_p = m.prm[BETA] * ti.max(-rec[SEP] - m.prm[SLOP], 0.0) / m.prm[DT]
-    return vn - rec[TGT], vpn - tgt_p
+    return vn - rec[TGT], vpn - rec[TGP]
 
 
 @ti.func
@@ -123,7 +120,9 @@ def contact_rows(m: ti.template(), s: ti.template(), a, b, c, first):
     n, an, bn = normal_frame(rec)
     fa = ti.Vector([rec[FAX], rec[FAY], rec[FAZ]])
     fb = ti.Vector([rec[FBX], rec[FBY], rec[FBZ]])
-    t1, t2 = tangent_basis(n)
+    # the tangents of tangent_basis(n), the horizontal one stored by the narrow phase
+    t1 = ti.Vector([rec[T1X], rec[T1Y], 0.0])
+    t2 = n.cross(t1)
     kn = rec[KN]
     kt = rec[KT]
     kt2 = rec[KT2]

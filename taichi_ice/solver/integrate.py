@@ -41,10 +41,11 @@ from .layout import (
     NZ,
     SLEEP_TOL,
     SLIDE_EPS,
+    T1X,
+    T1Y,
     body_velocity,
     point_velocity,
     predicted_motion,
-    tangent_basis,
 )
 from .vessel import AREA_FIX
 
@@ -144,7 +145,8 @@ def integrate_floe(m: ti.template(), s: ti.template(), a, buf):
         fa = ti.Vector([rec[FAX], rec[FAY], rec[FAZ]])
         fb = ti.Vector([rec[FBX], rec[FBY], rec[FBZ]])
         n = ti.Vector([rec[NX], rec[NY], rec[NZ]])
-        t1, t2 = tangent_basis(n)
+        t1 = ti.Vector([rec[T1X], rec[T1Y], 0.0])  # tangent_basis(n), from the record
+        t2 = n.cross(t1)
         dvc = point_velocity(v3, w3, fa) - point_velocity(vb, wb, fb)
         vt1 = t1.dot(dvc)
         vt2 = t2.dot(dvc)

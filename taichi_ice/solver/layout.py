@@ -90,16 +90,20 @@ N_REP = R_KE + 1
 PX_, PY_, LZ_, QX_, QY_, QZ_, PZ_, LX_, LY_, QPZ_, QLX_, QLY_ = range(12)
 N_P = 12
 # ---- contact record (s.cf[c] vector, c = s.cbase[a] + k) ---------------------------------
-#: what the solve reads (slots 0 .. 22; it writes only KN, KT, KT2, in its first pass): the
+#: what the solve reads (slots 0 .. 25; it writes only KN, KT, KT2, in its first pass): the
 #: 3-D normal ``n``, the angular parts of the normal row ``r_a x n`` and ``r_b x n`` (``r``:
 #: the point's offset from each body's origin; ``n . v_rel = n . (v_a - v_b) + w_a . (r_a x
 #: n) - w_b . (r_b x n)``), the offsets of the patch-friction point from each body's origin,
-#: separation, target normal velocity, crushing cap, friction coefficient, patch role and
-#: the three effective masses; then the 3-D point (diagnostics and breaking)
+#: separation, target normal velocity, crushing cap, friction coefficient, patch role, the
+#: three effective masses, the horizontal tangent ``t1`` (its z is 0; :func:`tangent_basis`)
+#: and the split row's target pseudo-velocity; then the 3-D point (diagnostics and breaking).
+#: ``t1`` and the split target are constant over the step: the narrow phase computes them
+#: once, with the arithmetic the passes used to repeat, so the values are bit for bit the same
 NX, NY, NZ, AAX, AAY, AAZ, ABX, ABY, ABZ, FAX, FAY, FAZ, FBX, FBY, FBZ = range(15)
 SEP, TGT, CAP, MUS, FR, KN, KT, KT2 = range(15, 23)
-PX, PY, PZ = range(23, 26)
-NCF = 26
+T1X, T1Y, TGP = range(23, 26)
+PX, PY, PZ = range(26, 29)
+NCF = 29
 # ---- contact impulses (s.ci[c] vector: the part of a contact the solve rewrites) ------
 #: accumulated normal, two friction and the pseudo impulses, then their last-pass increments
 LN, LT, LT2, LP, DN, DTG, DTG2, DP = range(8)
@@ -370,7 +374,7 @@ def tangent_basis(n):
     """Unit tangents ``t1`` (horizontal, along the waterline of the contact) and
     ``t2 = n x t1`` of a 3-D unit normal ``n``."""
     h = ti.sqrt(n[0] * n[0] + n[1] * n[1])
-    t1 = ti.Vector([1.0, 0.0, 0.0])
+    t1 = ti.Vector([1.0, 0.0, 0.0])  # (its z stays 0: the record keeps only x, y)
     if h > 1.0e-9:
         t1 = ti.Vector([-n[1] / h, n[0] / h, 0.0])
     t2 = n.cross(t1)

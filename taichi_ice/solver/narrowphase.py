@@ -62,6 +62,7 @@ from .layout import (
     ABX,
     ABY,
     ABZ,
+    BETA,
     BIG,
     CAP,
     DT,
@@ -112,8 +113,12 @@ from .layout import (
     SIG_C,
     SKIN,
     SKIP_STILL,
+    SLOP,
+    T1X,
+    T1Y,
     TANK_L,
     TANK_W,
+    TGP,
     TGT,
     THICK,
     UL_TWO,
@@ -393,6 +398,11 @@ def write_contact(m: ti.template(), s: ti.template(), a, b, n, p, sep, length, n
         rec[ABZ] = bn[2]
         rec[SEP] = sep
         rec[TGT] = tgt
+        t1, t2 = tangent_basis(n)
+        rec[T1X] = t1[0]
+        rec[T1Y] = t1[1]
+        # the split row's target (contact.normal_residuals): constant over the step
+        rec[TGP] = m.prm[BETA] * ti.max(-sep - m.prm[SLOP], 0.0) / dt
         rec[MUS] = mus
         rec[CAP] = cap
         rec[PX] = p[0]
@@ -435,7 +445,6 @@ def write_contact(m: ti.template(), s: ti.template(), a, b, n, p, sep, length, n
         if wn != 0.0 or wt != 0.0 or wt2 != 0.0:
             # into both buffers: the solve's first pass then adds only its own increments
             # (the two buffers start equal, what its quiet-unit skip needs; see .contact)
-            t1, t2 = tangent_basis(n)
             Jn = wn * n
             Jt = wt * t1 + wt2 * t2
             add_warm_start(s, a, Jn + Jt, ra.cross(Jn) + fa.cross(Jt), 1)

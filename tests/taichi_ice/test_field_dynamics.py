@@ -8,7 +8,7 @@ import taichi_ice.kernels as K
 from taichi_ice import IceParams, IceTank, TankParams, WaterParams
 from taichi_ice.field import FloeSizeDistribution, generate_ice_field
 
-from .conftest import NO_DRAG
+from .conftest import NO_DRAG, hand_field, square
 
 #: penetration bound at the start of any step (m): the slop is 0.5 mm; floes are ~0.4 m
 PEN_BOUND = 5e-3
@@ -219,6 +219,55 @@ def test_motion_bound_skip_is_exact_in_a_moving_field():
     assert r1.max_penetration == r2.max_penetration
 
 
+def _live_records(tank):
+    """This step's contact records (rows of ``s.cf``) and the parameters they were built with."""
+    n = tank.n_floes
+    cn = tank.s.cn.to_numpy()[:n].astype(np.int64)
+    base = tank.s.cbase.to_numpy()[:n].astype(np.int64)
+    idx = np.repeat(base, cn) + (np.arange(cn.sum()) - np.repeat(np.cumsum(cn) - cn, cn))
+    prm = tank.m.prm.to_numpy()
+    return tank.s.cf.to_numpy()[idx], prm[K.BETA], prm[K.SLOP], prm[K.DT]
+
+
+def test_records_hold_the_step_constants_of_the_passes():
+    """The narrow phase stores in each record what every Jacobi pass used to recompute: the
+    horizontal tangent of ``tangent_basis(n)`` and the split row's target ``beta max(-sep -
+    slop, 0) / dt``. They must be bit for bit what those expressions give (numpy, the same
+    IEEE operations in the same order; fast_math is off), or the solve would no longer be
+    the one the other tests were written against. Two scenes: the walled field (planar
+    floe-floe and wall contacts, penetrations beyond the slop) and the towed hull (3-D
+    normals on the sloped bow, floes pushed down), and two squares set 5 mm into each other."""
+    from taichi_ice.bench import bench_scene
+
+    _s, _r, _c, p = _walled_run(False)
+    recs = [(p["cf"], p["beta"], p["slop"], p["dt"])]
+    tank = bench_scene(4000)
+    tank.advance(6.0)
+    recs.append(_live_records(tank))
+    tank.close()
+    # two squares overlapping by 5 mm: the first step's records penetrate beyond the slop
+    tank = IceTank(hand_field([square(0.5), square(0.5)], [[2.0, -2.0], [2.495, -2.0]]), None,
+                   tank=TankParams(5.0, 4.0))
+    tank.advance(tank.solver.dt)
+    recs.append(_live_records(tank))
+    tank.close()
+    n_penetrating = n_3d = 0
+    for rec, beta, slop, dt in recs:
+        assert rec.shape[0] >= 2
+        nx, ny = rec[:, K.NX], rec[:, K.NY]
+        h = np.sqrt(nx * nx + ny * ny)
+        big = h > 1.0e-9
+        t1x = np.where(big, -ny / np.where(big, h, 1.0), 1.0)
+        t1y = np.where(big, nx / np.where(big, h, 1.0), 0.0)
+        assert np.array_equal(rec[:, K.T1X], t1x) and np.array_equal(rec[:, K.T1Y], t1y)
+        tgp = beta * np.maximum(-rec[:, K.SEP] - slop, 0.0) / dt
+        assert np.array_equal(rec[:, K.TGP], tgp)
+        n_penetrating += np.count_nonzero(tgp)
+        n_3d += np.count_nonzero(rec[:, K.NZ])
+    assert n_penetrating > 0  # the split target is not only its zero branch
+    assert n_3d > 0  # nor the tangent only that of horizontal normals
+
+
 def _walled_run(cpu_parallel):
     """A stirred packed field driven against the tank's walls: floe-floe and wall contacts."""
     from taichi_ice import SolverParams
@@ -239,6 +288,8 @@ def _walled_run(cpu_parallel):
                    cn=tank.s.cn.to_numpy()[:n].astype(np.int64),
                    top=int(tank.s.si.to_numpy()[K.N_CTOP]),
                    order=tank.s.sorted_id.to_numpy()[:n], per_floe=tank.s.max_contacts)
+    cf, beta, slop, dt = _live_records(tank)
+    records.update(cf=cf, beta=beta, slop=slop, dt=dt)
     snap = tank.snapshot()
     tank.close()
     return snap, res, contacts, records
