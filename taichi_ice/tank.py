@@ -595,18 +595,22 @@ class IceTank:
             vessel_velocity_t=np.array([v[H, 0], v[H, 1], w[H]], dtype=np.float64),
         )
 
+    def _record_index(self):
+        """The last step's contact records: each one's owner (stored numbering) and its index
+        in the flat record arrays (floe a's are cbase[a] .. cbase[a] + cn[a] - 1)."""
+        n = self.n_floes
+        cn = self.s.cn.to_numpy()[:n].astype(np.int64)
+        base = self.s.cbase.to_numpy()[:n].astype(np.int64)
+        a = np.repeat(np.arange(n), cn)
+        first = np.repeat(np.cumsum(cn) - cn, cn)
+        return a, np.repeat(base, cn) + (np.arange(a.size) - first)
+
     def contacts(self) -> dict:
         """Contacts of the last step (diagnostics): owner a, other b (-1 wall, capacity =
         hull), 3-D unit normal (from b to a), 3-D point ({t}, m), separation (m), normal
         impulse, the two friction impulses (N s: along the horizontal tangent and along
         ``n x t1``), crushing cap (N s)."""
-        n = self.n_floes
-        cn = self.s.cn.to_numpy()[:n].astype(np.int64)
-        base = self.s.cbase.to_numpy()[:n].astype(np.int64)
-        # floe a's records are cbase[a] .. cbase[a] + cn[a] - 1 of the flat arrays
-        a = np.repeat(np.arange(n), cn)
-        first = np.repeat(np.cumsum(cn) - cn, cn)
-        idx = np.repeat(base, cn) + (np.arange(a.size) - first)
+        a, idx = self._record_index()
         # in the caller's floe numbering (a wall is -1, the vessel ``capacity``), by owner
         b = self.s.cb.to_numpy()[idx].astype(np.int64)
         a = self._user[a]

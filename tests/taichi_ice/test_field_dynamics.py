@@ -221,10 +221,7 @@ def test_motion_bound_skip_is_exact_in_a_moving_field():
 
 def _live_records(tank):
     """This step's contact records (rows of ``s.cf``) and the parameters they were built with."""
-    n = tank.n_floes
-    cn = tank.s.cn.to_numpy()[:n].astype(np.int64)
-    base = tank.s.cbase.to_numpy()[:n].astype(np.int64)
-    idx = np.repeat(base, cn) + (np.arange(cn.sum()) - np.repeat(np.cumsum(cn) - cn, cn))
+    _a, idx = tank._record_index()
     prm = tank.m.prm.to_numpy()
     return tank.s.cf.to_numpy()[idx], prm[K.BETA], prm[K.SLOP], prm[K.DT]
 
@@ -234,9 +231,9 @@ def test_records_hold_the_step_constants_of_the_passes():
     horizontal tangent of ``tangent_basis(n)`` and the split row's target ``beta max(-sep -
     slop, 0) / dt``. They must be bit for bit what those expressions give (numpy, the same
     IEEE operations in the same order; fast_math is off), or the solve would no longer be
-    the one the other tests were written against. Two scenes: the walled field (planar
-    floe-floe and wall contacts, penetrations beyond the slop) and the towed hull (3-D
-    normals on the sloped bow, floes pushed down), and two squares set 5 mm into each other."""
+    the one the other tests were written against. Three scenes: the walled field (planar
+    floe-floe and wall contacts), the towed hull (3-D normals on the sloped bow, floes
+    pushed down) and two squares set 5 mm into each other."""
     from taichi_ice.bench import bench_scene
 
     _s, _r, _c, p = _walled_run(False)
