@@ -61,7 +61,7 @@ def run_bench_cli(args) -> dict:
     par = bool(getattr(args, "cpu_parallel", False))
     runs = [run_bench(args.floes, args.seconds, dt=args.dt, arch=args.arch,
                       precision=precision, iterations=args.iterations, cpu_parallel=par,
-                      stir=args.stir)
+                      stir=args.stir, tolerance=args.tolerance)
             for _ in range(max(1, args.repeat))]
     rtfs = [r["realtime_factor"] for r in runs]
     out = dict(runs[0])
@@ -70,7 +70,7 @@ def run_bench_cli(args) -> dict:
     out["realtime_factor_runs"] = rtfs
     prof = run_bench(args.floes, min(args.seconds, 1.0), dt=args.dt, arch=args.arch,
                      precision=precision, iterations=args.iterations, profile=True,
-                     cpu_parallel=par, stir=args.stir)
+                     cpu_parallel=par, stir=args.stir, tolerance=args.tolerance)
     out["phase_ms_per_step"] = prof["phase_ms_per_step"]
     out["profiled_realtime_factor"] = prof["realtime_factor"]
     if args.peer:
@@ -84,8 +84,9 @@ def run_bench_cli(args) -> dict:
 def format_bench(out: dict) -> str:
     """The human-readable lines of ``icetank bench``."""
     stir = f" stirred at {out['stir']:g} m/s," if out.get("stir") else ""
+    tol = f", tolerance={out['tolerance']:g} m/s" if out.get("tolerance") else ""
     lines = [f"realtime_factor={out['realtime_factor']:.3f} floes={out['floes']}",
-             f"dt={out['dt']} s, iterations={out['iterations']}, {out['execution']}/"
+             f"dt={out['dt']} s, iterations={out['iterations']}{tol}, {out['execution']}/"
              f"{out['precision']},{stir}"
              f" {out['ns_per_floe_step']:.0f} ns per floe-step (median of "
              f"{len(out['realtime_factor_runs'])})"]
@@ -119,7 +120,8 @@ def run_sweep_cli(args, sizes: list[int]) -> dict:
     rows = []
     for n in sizes:
         runs = [run_bench(n, args.seconds, dt=args.dt, arch=args.arch, precision=precision,
-                          iterations=args.iterations, cpu_parallel=par, stir=args.stir)
+                          iterations=args.iterations, cpu_parallel=par, stir=args.stir,
+                          tolerance=args.tolerance)
                 for _ in range(max(1, args.repeat))]
         rows.append(dict(floes=runs[0]["floes"], requested=n,
                          realtime_factor=statistics.median(r["realtime_factor"] for r in runs),
@@ -130,12 +132,13 @@ def run_sweep_cli(args, sizes: list[int]) -> dict:
                          execution=runs[0]["execution"], runs=len(runs)))
     c = [r["ns_per_floe_step"] for r in rows]
     return dict(sweep=rows, spread=max(c) / min(c), growth=c[-1] / c[0], dt=args.dt,
-                iterations=args.iterations,
+                iterations=args.iterations, tolerance=args.tolerance,
                 precision=precision, execution=rows[0]["execution"], stir=args.stir)
 
 
 def format_sweep(out: dict) -> str:
     stir = f", stirred at {out['stir']} m/s" if out.get("stir") else ""
+    stir += f", tolerance={out['tolerance']:g} m/s" if out.get("tolerance") else ""
     lines = [f"cost per floe-step, {out['execution']}/{out['precision']}, dt={out['dt']} s, "
              f"iterations={out['iterations']}{stir} (median of {out['sweep'][0]['runs']} "
              "each):"]

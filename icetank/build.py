@@ -158,6 +158,7 @@ def tank_params(sc: Scenario) -> dict:
         ),
         vessel=tic.VesselParams(mass=tuple(sc.vessel.mass), damping=tuple(sc.vessel.damping)),
         solver=tic.SolverParams(dt=sc.solver.dt, iterations=sc.solver.iterations,
+                                tolerance=sc.solver.tolerance,
                                 capacity_factor=sc.solver.capacity_factor,
                                 cpu_parallel=sc.solver.cpu_parallel,
                                 vertical=sc.solver.vertical,

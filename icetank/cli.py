@@ -149,6 +149,12 @@ def cmd_bench(args) -> int:
     if args.floes < 10 or not args.seconds > 0 or not args.dt > 0:
         raise ScenarioError([f"bench: --floes must be >= 10 (got {args.floes}), --seconds and "
                              f"--dt > 0 (got {args.seconds}, {args.dt})"])
+    from taichi_ice import SolverParams
+
+    try:  # the solver's own checks, before any kernel runs
+        SolverParams(dt=args.dt, iterations=args.iterations, tolerance=args.tolerance)
+    except ValueError as e:
+        raise ScenarioError([f"bench: {e} (--dt, --iterations, --tolerance)"]) from None
     if args.sweep:
         from icetank.bench import format_sweep, run_sweep_cli
 
@@ -344,6 +350,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--precision", choices=("f32", "f64"), default=None,
                    help="floating-point precision (default: the solver's benchmark default)")
     p.add_argument("--iterations", type=int, default=10, help="contact iterations (default 10)")
+    p.add_argument("--tolerance", type=float, default=0.0, metavar="M_S",
+                   help="contact solver velocity tolerance (solver.tolerance, m/s, [0, 0.01]; "
+                        "default 0: exact)")
     p.add_argument("--repeat", type=int, default=1, help="timed repetitions; the median is shown")
     p.add_argument("--peer", action="store_true",
                    help="also run the pymunk peer scene (needs pymunk) and print the ratio")

@@ -241,6 +241,10 @@ class Solver:
 
     dt: float = spec(0.01, "s", "time step", lo=0.0, lo_open=True, hi=0.1)
     iterations: int = spec(10, "-", "contact solver iterations per step", lo=1, hi=200)
+    tolerance: float = spec(
+        0.0, "m/s", "contact solver velocity tolerance: a floe-floe or floe-wall contact whose "
+        "velocity error is below it keeps its impulses for the pass (0: exact; the vessel's "
+        "contacts are always exact)", lo=0.0, hi=0.01)
     arch: str = spec("cpu", doc="Taichi backend", choices=("cpu", "gpu"))
     precision: str = spec("f64", doc="floating-point precision", choices=("f32", "f64"))
     capacity_factor: float = spec(

@@ -41,7 +41,7 @@ def remove_overlapping_floes(field, polygon_t: np.ndarray, margin: float = 0.0):
 
 
 def bench_scene(n_floes: int, *, dt: float = 0.01, iterations: int = 10, seed: int = 0,
-                breaking: bool = False, cpu_parallel: bool = False):
+                breaking: bool = False, cpu_parallel: bool = False, tolerance: float = 0.0):
     """Build the standard bench tank (requires :func:`taichi_ice.init` first)."""
     from .field import standard_bench_field
     from .hull import drillship_hull
@@ -55,7 +55,7 @@ def bench_scene(n_floes: int, *, dt: float = 0.01, iterations: int = 10, seed: i
     field = remove_overlapping_floes(field, poly, margin=0.01)
     tank = IceTank(field, hull, tank=TankParams(75.0, 18.0, 2.5), friction=FrictionParams(),
                    solver=SolverParams(dt=dt, iterations=iterations, breaking=breaking,
-                                       cpu_parallel=cpu_parallel))
+                                       cpu_parallel=cpu_parallel, tolerance=tolerance))
     tank.reset_vessel(HULL_START_T, (TOW_SPEED, 0.0, 0.0), mode="towing")
     return tank
 
@@ -63,13 +63,14 @@ def bench_scene(n_floes: int, *, dt: float = 0.01, iterations: int = 10, seed: i
 def run_bench(n_floes: int, seconds: float = 5.0, dt: float = 0.01, arch: str = "cpu",
               precision: str = "f64", iterations: int = 10, warmup_steps: int = 20,
               profile: bool = False, seed: int = 0, cpu_parallel: bool = False,
-              stir: float = 0.0) -> dict:
+              stir: float = 0.0, tolerance: float = 0.0) -> dict:
     """Time the standard scene.
 
     ``stir`` (m/s, >= 0) gives every floe a random velocity before the warm-up (each
     component normal with that standard deviation, and a yaw rate of ``stir / radius``), so
     that the whole field moves and collides instead of resting ahead of the hull: the cost of
-    a field with no still floes.
+    a field with no still floes. ``tolerance``: the contact solve's velocity tolerance
+    (``solver.tolerance``, m/s; 0: exact).
 
     Returns
     -------
@@ -85,7 +86,7 @@ def run_bench(n_floes: int, seconds: float = 5.0, dt: float = 0.01, arch: str = 
     if not stir >= 0.0:
         raise ValueError(f"stir={stir!r}: must be >= 0 m/s")
     tank = bench_scene(n_floes, dt=dt, iterations=iterations, seed=seed,
-                       cpu_parallel=cpu_parallel)
+                       cpu_parallel=cpu_parallel, tolerance=tolerance)
     if stir > 0.0:
         rng = np.random.default_rng(seed + 1)
         n = tank.n_floes
@@ -117,6 +118,7 @@ def run_bench(n_floes: int, seconds: float = 5.0, dt: float = 0.01, arch: str = 
         execution=tank.execution,
         precision=precision,
         iterations=iterations,
+        tolerance=tolerance,
         stir=stir,
         max_penetration=res.max_penetration,
         tau_ice_b=res.tau_ice_b.tolist(),

@@ -197,6 +197,14 @@ class SolverParams:
     ----------
     dt : s, (0, 0.1]; the fixed step
     iterations : velocity-solver passes per step, [1, 200] (compile-time constant)
+    tolerance : m/s, [0, 0.01]; the contact solve's velocity tolerance. 0 (default): every
+        pass updates every contact exactly. Above 0, a floe-floe or floe-wall contact whose
+        every row would change its impulse by at most ``tolerance`` times the row's
+        effective mass keeps its impulses for that pass (unless its normal impulse would
+        drop to zero), so that converged contacts go quiet and the exact skips pass them by
+        (:func:`taichi_ice.solver.contact.update_unit`). Each such contact's velocity error
+        may then stay up to ``tolerance``, of either sign. The vessel's contacts are always
+        solved exactly
     capacity_factor : floe capacity = ceil(capacity_factor * N0), [1, 16]
     max_contacts_per_floe : contact slots owned by one floe, [4, 128]
     contact_margin : m, [0, 1]; speculative contact distance
@@ -227,6 +235,7 @@ class SolverParams:
 
     dt: float = 0.01
     iterations: int = 10
+    tolerance: float = 0.0
     capacity_factor: float = 2.0
     max_contacts_per_floe: int = 32
     contact_margin: float = 0.002
@@ -250,6 +259,7 @@ class SolverParams:
         if int(self.iterations) != self.iterations:
             raise ValueError(f"solver.iterations={self.iterations!r}: must be an integer")
         _check("solver.iterations", self.iterations, 1, 200)
+        _check("solver.tolerance", self.tolerance, 0.0, 0.01)
         _check("solver.capacity_factor", self.capacity_factor, 1.0, 16.0)
         _check("solver.max_contacts_per_floe", self.max_contacts_per_floe, 4, 128)
         _check("solver.contact_margin", self.contact_margin, 0.0, 1.0)

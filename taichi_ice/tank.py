@@ -368,6 +368,7 @@ class IceTank:
         prm[K.BREAK_TAU] = S.breaking_load_time
         prm[K.MAX_TILT] = math.radians(S.max_tilt_deg)
         prm[K.SLEEP_TOL] = VERTICAL_SLEEP_TOL
+        prm[K.SOLVE_TOL] = S.tolerance
         m.prm.from_numpy(prm)
         m.gi[K.KH] = kh
         m.gi[K.HAS_HULL] = 1 if self.has_hull else 0

@@ -22,6 +22,15 @@ The physics of one contact (:func:`solve_unit`)
   slope separately and could reach ``sqrt(2) mu lambda``; the disc cannot.
 * Split impulse: the position error is removed on pseudo-velocities that move the poses but
   never the real velocities (no energy is added).
+* Tolerance (``solver.tolerance``, m/s; 0 by default): a floe-floe or floe-wall unit whose
+  every row would change its impulse by at most the tolerance times the row's effective
+  mass (all its velocity errors below the tolerance) keeps its impulses in that pass, unless
+  a normal impulse would be released to zero. It is then quiet, and the exact quiet skip
+  passes it by until one of its bodies moves. The update stays a function of the unit's
+  own inputs, so the skips stay exact and the serial and threaded paths equal. What it
+  costs: each contact's velocity error may stay up to the tolerance, of either sign (a slow
+  impact can rebound by up to it; a contact met at less than it is held by the split
+  impulse alone). The vessel's contacts are always solved exactly.
 
 Every body's mass is divided among its contacts (Tonge et al. 2012), which makes the Jacobi
 iteration convergent; the passes read one buffer and write the other, and all sums are int64
@@ -66,6 +75,7 @@ from .layout import (
     NZ,
     SCHED_BLOCK,
     SKIP_STILL,
+    SOLVE_TOL,
     T1X,
     T1Y,
     TGP,
@@ -238,7 +248,9 @@ def update_unit(m: ti.template(), s: ti.template(), a, b, c, two, first, it, wr,
     n2 = zero3
     an2 = zero3
     bn2 = zero3
+    kn2 = 0.0
     ln2_old = 0.0
+    lp2_old = 0.0
     ln2 = 0.0
     dln2 = 0.0
     lp2 = 0.0
@@ -246,18 +258,19 @@ def update_unit(m: ti.template(), s: ti.template(), a, b, c, two, first, it, wr,
     pn2 = 0.0
     pp2 = 0.0
     if two:
-        rec2, n2b, an2b, bn2b, _fa2, _fb2, _t12, _t22, kn2, _kt2, _kt22 = contact_rows(
+        rec2, n2b, an2b, bn2b, _fa2, _fb2, _t12, _t22, kn2b, _kt2, _kt22 = contact_rows(
             m, s, a, b, c + 1, first)
         imp2 = s.ci[c + 1]
         n2 = n2b
         an2 = an2b
         bn2 = bn2b
+        kn2 = kn2b
         ln2_old = imp2[LN]
+        lp2_old = imp2[LP]
         ln2, dln2, lp2, dlp2 = normal_and_split(m, rec2, imp2, n2, an2, bn2, kn2, va, wa, vpa,
                                                 wpa, vb, wb, vpb, wpb)
         pn2 = imp2[DN]
         pp2 = imp2[DP]
-        s.ci[c + 1] = ti.Vector([ln2, 0.0, 0.0, lp2, dln2, 0.0, 0.0, dlp2])
     lt = imp1[LT]
     lt2 = imp1[LT2]
     dlt = 0.0
@@ -265,6 +278,31 @@ def update_unit(m: ti.template(), s: ti.template(), a, b, c, two, first, it, wr,
     if ti.cast(rec1[FR], ti.i32) > 0:
         lt, lt2, dlt, dlt2 = friction_cone(rec1, imp1, ln1 + ln2_old, t1, t2, fa, fb, kt, kt2,
                                            va, wa, vb, wb)
+    tol = m.prm[SOLVE_TOL]
+    if tol > 0.0 and b != s.hull_index:
+        # the solve's tolerance: a unit whose every row would change its impulse by at most
+        # tol times the row's effective mass (its velocity error is below tol) keeps its
+        # impulses, unless a normal impulse is released to zero (a contact that opens). The
+        # vessel's contacts (the loads the platform measures) are always solved exactly
+        if (ti.abs(dln1) <= tol * kn1 and ti.abs(dlp1) <= tol * kn1
+                and ti.abs(dln2) <= tol * kn2 and ti.abs(dlp2) <= tol * kn2
+                and ti.abs(dlt) <= tol * kt and ti.abs(dlt2) <= tol * kt2
+                and not (ln1 == 0.0 and imp1[LN] != 0.0)
+                and not (ln2 == 0.0 and ln2_old != 0.0)):
+            ln1 = imp1[LN]
+            lp1 = imp1[LP]
+            lt = imp1[LT]
+            lt2 = imp1[LT2]
+            ln2 = ln2_old
+            lp2 = lp2_old
+            dln1 = 0.0
+            dlp1 = 0.0
+            dlt = 0.0
+            dlt2 = 0.0
+            dln2 = 0.0
+            dlp2 = 0.0
+    if two:
+        s.ci[c + 1] = ti.Vector([ln2, 0.0, 0.0, lp2, dln2, 0.0, 0.0, dlp2])
     s.ci[c] = ti.Vector([ln1, lt, lt2, lp1, dln1, dlt, dlt2, dlp1])
     now = dln1 != 0.0 or dln2 != 0.0 or dlt != 0.0 or dlt2 != 0.0 or dlp1 != 0.0 or dlp2 != 0.0
     en1 = dln1 + imp1[DN]

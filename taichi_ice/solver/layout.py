@@ -40,6 +40,8 @@ HULL_R, VM1, VM2, VM3, VD1, VD2, VD3, MAX_SPEED, GRID_X0, GRID_Y0, SKIN = (
 #: breaking-load averaging time (s), largest tilt (rad), vertical sleep tolerance (m)
 GRAV, Z_EQ, HULL_D, HEAVE_ZETA, TILT_ZETA, C_VERT, BREAK_TAU, MAX_TILT, SLEEP_TOL = (
     34, 35, 36, 37, 38, 39, 40, 41, 42)
+#: the contact solve's velocity tolerance (m/s; 0: exact, :func:`.contact.update_unit`)
+SOLVE_TOL = 43
 N_PRM = 48
 # ---- model int slots (m.gi) ----------------------------------------------------------------
 NCX, NCY, KH, HAS_HULL, SKIP_STILL, VERTICAL = 0, 1, 2, 3, 4, 5

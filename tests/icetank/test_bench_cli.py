@@ -17,6 +17,18 @@ def test_bad_sweep_is_a_clear_input_error(sweep, capsys):
     assert "--sweep" in err and repr(sweep) in err
 
 
+@pytest.mark.parametrize("opt, value, allowed", [
+    ("--tolerance", "0.5", "solver.tolerance=0.5: allowed range [0.0, 0.01]"),
+    ("--tolerance", "-1e-4", "solver.tolerance=-0.0001: allowed range [0.0, 0.01]"),
+    ("--iterations", "0", "solver.iterations=0: allowed range [1, 200]"),
+])
+def test_bad_solver_option_is_a_clear_input_error(opt, value, allowed, capsys):
+    """Out-of-range solver options stop before any kernel runs, naming the key and range."""
+    assert main(["bench", "--floes", "100", "--seconds", "0.1", f"{opt}={value}"]) == 2
+    err = capsys.readouterr().err
+    assert allowed in err and opt in err
+
+
 def test_sweep_times_the_standard_scene(capsys):
     """The sweep times the standard scene at each size: the floe count it reports is the
     generated field less the floes that overlap the hull at its start pose, counted here with

@@ -87,6 +87,8 @@ def test_wrong_type(tmp_path):
         ("[solver]\ndt = 0.0", "solver.dt", "(0, 0.1]"),
         ("[solver]\ndt = -0.01", "solver.dt", "(0, 0.1]"),
         ("[solver]\narch = 'tpu'", "solver.arch", "'cpu', 'gpu'"),
+        ("[solver]\ntolerance = 0.05", "solver.tolerance", "[0, 0.01]"),
+        ("[solver]\ntolerance = -1e-4", "solver.tolerance", "[0, 0.01]"),
         ("[vessel]\nmass = [2535.0, 0.0, 8485.0]", "vessel.mass[1]", "(0, inf)"),
     ],
 )

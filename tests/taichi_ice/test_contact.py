@@ -1,9 +1,18 @@
-"""Contact dynamics: collision (momentum, restitution) and Coulomb stick/slip on a wall."""
+"""Contact dynamics: collision (momentum, restitution), Coulomb stick/slip on a wall, and the
+solver tolerance's contract at a wall."""
 
 import numpy as np
 import pytest
 
-from taichi_ice import Friction, FrictionParams, IceParams, IceTank, TankParams, WaterParams
+from taichi_ice import (
+    Friction,
+    FrictionParams,
+    IceParams,
+    IceTank,
+    SolverParams,
+    TankParams,
+    WaterParams,
+)
 
 from .conftest import NO_DRAG, hand_field, square
 
@@ -13,11 +22,17 @@ MOMENTUM_RTOL = 1e-9
 RESTITUTION_TOL = 0.01
 
 
+@pytest.mark.parametrize("tol", [0.0, 2e-3], ids=["exact", "tolerance"])
 @pytest.mark.parametrize("e", [0.0, 0.5, 0.9])
-def test_head_on_collision_momentum_and_restitution(e):
+def test_head_on_collision_momentum_and_restitution(e, tol):
+    """Two squares meet head on at 1 m/s. Momentum is conserved to the fixed-point quantum;
+    the rebound speed is e times the approach speed, to the Jacobi passes' error and, with
+    ``solver.tolerance``, that velocity tolerance more (a contact whose velocity error is
+    below it keeps its impulses): the tolerance may leave an error of up to ``tol`` (m/s),
+    never an error of a different kind (momentum stays exact)."""
     f = hand_field([square(0.5), square(0.4)], [[3.0, -2.5], [3.6, -2.5]])
     tank = IceTank(f, None, tank=TankParams(10.0, 5.0), ice=IceParams(restitution=e),
-                   water=WaterParams(**NO_DRAG))
+                   water=WaterParams(**NO_DRAG), solver=SolverParams(tolerance=tol))
     v0 = np.array([[0.5, 0.0], [-0.5, 0.0]])
     tank.set_floe_velocity(v0)
     snap = tank.snapshot()
@@ -29,7 +44,7 @@ def test_head_on_collision_momentum_and_restitution(e):
     p1 = (m[:, None] * v).sum(0)
     assert np.allclose(p1, p0, rtol=0, atol=MOMENTUM_RTOL * np.abs(m[:, None] * v0).sum())
     rel_after = v[1, 0] - v[0, 0]
-    assert rel_after == pytest.approx(e * 1.0, abs=RESTITUTION_TOL)
+    assert rel_after == pytest.approx(e * 1.0, abs=RESTITUTION_TOL + tol)
     assert np.all(np.abs(snap["omega"]) < 1e-6)
     tank.close()
 
@@ -66,3 +81,52 @@ def test_wall_stick_slip(ratio):
     # it stays on the wall: no penetration beyond the slop, no lift-off
     assert abs(snap["position_t"][0, 1] + side / 2) < 2e-3
     tank.close()
+
+
+#: the velocity tolerance of the test below (m/s), well above the Jacobi passes' own error
+WALL_TOL = 2e-3
+#: what 10 Jacobi passes leave of a wall impact's normal velocity, relative to the impact
+#: speed (the floe leaves at 0.6 % of it: the manifold's two points and the 3-D coupling of
+#: the pitch converge geometrically, not in one pass)
+WALL_JACOBI_RTOL = 0.01
+
+
+@pytest.mark.parametrize("v0", [0.05, 3e-3, 5e-4], ids=["fast", "slow", "below-tolerance"])
+def test_wall_impact_within_the_solver_tolerance(v0):
+    """A floe drifts onto the y = 0 wall at ``v0`` (no restitution, no drag) with
+    ``solver.tolerance = WALL_TOL``. What the tolerance promises: each contact's velocity
+    error stays below it, of either sign. Faster than the tolerance, the floe is stopped to
+    within it: it may leave the wall at up to ``tol`` (the passes that would remove the first
+    pass's overshoot change less than that, so the contact keeps its impulses), so a slow
+    impact can rebound although ``e = 0``. Slower than the tolerance, the contact's first
+    update would change its impulse by less than ``tol`` times its effective mass, so it
+    keeps its zero impulse and the floe keeps its speed into the wall; only the split
+    impulse (which moves the pose, never the velocity) holds it, at a penetration of at most
+    ``slop + (tol + v0) dt / beta`` (the split row acts once its target ``beta (pen - slop) /
+    dt`` exceeds the tolerance). The exact solve (tolerance 0) stops it to the passes' own
+    error."""
+    side = 0.5
+    f = hand_field([square(side)], [[5.0, -side / 2 - 0.001]])  # 1 mm from the wall
+    tol = WALL_TOL
+    runs = {}
+    for t in (0.0, tol):
+        solver = SolverParams(tolerance=t)
+        tank = IceTank(f, None, tank=TankParams(10.0, 5.0), ice=IceParams(restitution=0.0),
+                       water=WaterParams(**NO_DRAG), solver=solver)
+        tank.set_floe_velocity([[0.0, v0]])
+        tank.advance(3.0)  # the gap closes within 2 s at the slowest speed
+        snap = tank.snapshot()
+        runs[t] = (snap["velocity_t"][0, 1], snap["position_t"][0, 1] + side / 2)
+        tank.close()
+    v_exact, _ = runs[0.0]
+    v_tol, y_tol = runs[tol]
+    assert abs(v_exact) < WALL_JACOBI_RTOL * v0
+    if v0 > tol:
+        assert abs(v_tol) <= tol
+        assert abs(v_tol) > 2 * abs(v_exact)  # the tolerance did act (else: untested)
+        # it left the wall or rests on it: never further in than the slop
+        assert y_tol <= solver.slop
+    else:
+        assert v_tol == pytest.approx(v0, rel=1e-9)  # kept: below the tolerance
+        bound = solver.slop + (tol + v0) * solver.dt / solver.position_correction
+        assert 0.0 < y_tol <= bound  # in contact, held by the split impulse

@@ -33,12 +33,17 @@ def test_packed_field_at_rest_10s():
     tank.close()
 
 
-def test_packed_field_stirred_no_energy_gain():
+@pytest.mark.parametrize("tol", [0.0, 1e-4], ids=["exact", "tolerance"])
+def test_packed_field_stirred_no_energy_gain(tol):
     """Random initial velocities, no water drag: collisions (e = 0.1) and friction may only
-    remove energy; the split-impulse position correction must not add any."""
+    remove energy; the split-impulse position correction must not add any, and neither may
+    the solve's velocity tolerance (a contact that keeps its impulses keeps what an earlier
+    pass or step found)."""
+    from taichi_ice import SolverParams
+
     f = packed_field(seed=2)
     tank = IceTank(f, None, tank=TankParams(10.0, 5.0), ice=IceParams(restitution=0.1),
-                   water=WaterParams(**NO_DRAG))
+                   water=WaterParams(**NO_DRAG), solver=SolverParams(tolerance=tol))
     rng = np.random.default_rng(0)
     n = f.n_floes
     tank.set_floe_velocity(rng.normal(0, 0.1, (n, 2)), rng.normal(0, 0.2, n))
@@ -81,7 +86,7 @@ def test_grid_equals_brute_force(seed, serial):
 
 
 def _tow_run(cpu_parallel=False, flexural_strength=None, with_stats=False, skip_still=True,
-             mode="towing"):
+             mode="towing", tolerance=0.0):
     from taichi_ice import SolverParams
     from taichi_ice.bench import remove_overlapping_floes
     from taichi_ice.hull import drillship_hull
@@ -94,7 +99,7 @@ def _tow_run(cpu_parallel=False, flexural_strength=None, with_stats=False, skip_
     ice = IceParams() if flexural_strength is None else \
         IceParams(flexural_strength=flexural_strength)
     tank = IceTank(f, hull, tank=TankParams(14.0, 5.0), ice=ice,
-                   solver=SolverParams(cpu_parallel=cpu_parallel))
+                   solver=SolverParams(cpu_parallel=cpu_parallel, tolerance=tolerance))
     if not skip_still:
         tank.m.gi[K.SKIP_STILL] = 0
     tank.reset_vessel(eta, [0.3, 0.0, 0.0], mode=mode)
@@ -113,10 +118,12 @@ def _tow_run(cpu_parallel=False, flexural_strength=None, with_stats=False, skip_
     return snap, np.array(loads)
 
 
-@pytest.mark.parametrize("flexural_strength,mode", [(None, "towing"), (3.0e2, "towing"),
-                                                    (None, "dp")],
-                         ids=["no-breaking", "thin-ice-breaking", "dp-vessel"])
-def test_serial_path_equals_threaded_path(flexural_strength, mode):
+@pytest.mark.parametrize("flexural_strength,mode,tolerance",
+                         [(None, "towing", 0.0), (3.0e2, "towing", 0.0), (None, "dp", 0.0),
+                          (None, "dp", 1e-4)],
+                         ids=["no-breaking", "thin-ice-breaking", "dp-vessel",
+                              "dp-vessel-tolerance"])
+def test_serial_path_equals_threaded_path(flexural_strength, mode, tolerance):
     """The one-thread path (whole periods in one launch, the CPU default: the phases of a
     step streamed over the grid lines, :func:`taichi_ice.solver.step.step_streamed`) and the
     threaded path (one parallel loop per phase, one phase after the other) compute the same
@@ -126,9 +133,12 @@ def test_serial_path_equals_threaded_path(flexural_strength, mode):
     checks after every step; the DP case, a vessel whose velocity the ice changes
     within the step (the floes touching it are integrated at the end of the streamed step).
     No contact with the vessel came after the streamed step took the vessel's contacts as
-    complete (its bound on the vessel's reach held)."""
-    s1, l1, st1 = _tow_run(False, flexural_strength, with_stats=True, mode=mode)
-    s2, l2, st2 = _tow_run(True, flexural_strength, with_stats=True, mode=mode)
+    complete (its bound on the vessel's reach held). With ``solver.tolerance`` a unit's update
+    is still a function of its own inputs only, so the paths stay equal."""
+    s1, l1, st1 = _tow_run(False, flexural_strength, with_stats=True, mode=mode,
+                           tolerance=tolerance)
+    s2, l2, st2 = _tow_run(True, flexural_strength, with_stats=True, mode=mode,
+                           tolerance=tolerance)
     assert (st1["execution"], st2["execution"]) == ("cpu-serial", "cpu-threaded")
     assert st1["steps"] == st2["steps"] == 200
     assert st1["late"] == 0
@@ -170,9 +180,12 @@ def test_still_floe_skips_are_exact(flexural_strength):
     assert np.count_nonzero(v == 0.0) > 0.5 * v.size
 
 
-def _stirred_run(skip_still, steps=150):
+def _stirred_run(skip_still, steps=150, tolerance=0.0):
+    from taichi_ice import SolverParams
+
     f = packed_field(seed=4)
-    tank = IceTank(f, None, tank=TankParams(10.0, 5.0), ice=IceParams(restitution=0.1))
+    tank = IceTank(f, None, tank=TankParams(10.0, 5.0), ice=IceParams(restitution=0.1),
+                   solver=SolverParams(tolerance=tolerance))
     if not skip_still:
         tank.m.gi[K.SKIP_STILL] = 0
     rng = np.random.default_rng(3)
@@ -217,6 +230,51 @@ def test_motion_bound_skip_is_exact_in_a_moving_field():
     for k in ("position_t", "angle", "velocity_t", "omega", "heave", "roll", "pitch"):
         assert np.array_equal(s1[k], s2[k]), k
     assert r1.max_penetration == r2.max_penetration
+
+
+def test_solver_tolerance_keeps_the_skips_exact_and_saves_passes():
+    """With ``solver.tolerance`` a contact unit whose update would change no impulse by more
+    than the tolerance keeps its impulses and goes quiet. That is still a function of the
+    unit's own inputs, so the exact shortcuts stay exact (the run with them equals the run
+    without them, bit for bit), and many more unit-passes are skipped than in the exact
+    solve (the saving the tolerance is for)."""
+    s0, r0, c0 = _stirred_run(True)
+    s1, r1, c1 = _stirred_run(True, tolerance=1e-4)
+    s2, r2, c2 = _stirred_run(False, tolerance=1e-4)
+    assert c2["quiet"] == 0 and c1["quiet"] > 0
+    for k in ("position_t", "angle", "velocity_t", "omega", "heave", "roll", "pitch"):
+        assert np.array_equal(s1[k], s2[k]), k
+    assert r1.max_penetration == r2.max_penetration
+    # the tolerance changes the run (else the test would not test it) ...
+    assert not np.array_equal(s0["velocity_t"], s1["velocity_t"])
+    # ... and saves passes: quiet unit-passes 82 541 exact, 117 020 with 1e-4 m/s when written
+    assert c1["quiet"] > 1.3 * c0["quiet"]
+
+
+def test_solver_tolerance_leaves_the_vessel_contacts_exact():
+    """The towed hull pushes two lone floes (no floe touches another floe or a wall): with
+    ``solver.tolerance`` every contact unit is a vessel contact, which the tolerance leaves
+    alone, so the run equals the exact run bit for bit (poses, velocities and the loads on
+    the hull)."""
+    from taichi_ice import SolverParams
+    from taichi_ice.hull import drillship_hull
+
+    eta = np.array([3.8, -2.5, 0.0])
+    out = []
+    for tol in (0.0, 1e-4):
+        f = hand_field([square(0.5), square(0.4)], [[7.1, -2.3], [7.3, -2.85]])
+        tank = IceTank(f, drillship_hull(), tank=TankParams(14.0, 5.0),
+                       solver=SolverParams(tolerance=tol))
+        tank.reset_vessel(eta, [0.3, 0.0, 0.0], mode="towing")
+        loads = np.array([tank.advance(0.5).tau_ice_b for _ in range(6)])
+        out.append((tank.snapshot(), loads))
+        tank.close()
+    (s0, l0), (s1, l1) = out
+    assert np.abs(l0).max() > 0.0  # the hull did push them
+    assert np.all(np.linalg.norm(s0["velocity_t"], axis=1) > 0.01)
+    for k in ("position_t", "angle", "velocity_t", "omega", "heave", "roll", "pitch"):
+        assert np.array_equal(s0[k], s1[k]), k
+    assert np.array_equal(l0, l1)
 
 
 def _live_records(tank):
