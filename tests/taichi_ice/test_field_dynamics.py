@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import taichi_ice.kernels as K
-from taichi_ice import IceParams, IceTank, TankParams, WaterParams
+from taichi_ice import IceParams, IceTank, SolverParams, TankParams, WaterParams
 from taichi_ice.field import FloeSizeDistribution, generate_ice_field
 
 from .conftest import NO_DRAG, hand_field, square
@@ -39,8 +39,6 @@ def test_packed_field_stirred_no_energy_gain(tol):
     remove energy; the split-impulse position correction must not add any, and neither may
     the solve's velocity tolerance (a contact that keeps its impulses keeps what an earlier
     pass or step found)."""
-    from taichi_ice import SolverParams
-
     f = packed_field(seed=2)
     tank = IceTank(f, None, tank=TankParams(10.0, 5.0), ice=IceParams(restitution=0.1),
                    water=WaterParams(**NO_DRAG), solver=SolverParams(tolerance=tol))
@@ -87,7 +85,6 @@ def test_grid_equals_brute_force(seed, serial):
 
 def _tow_run(cpu_parallel=False, flexural_strength=None, with_stats=False, skip_still=True,
              mode="towing", tolerance=0.0):
-    from taichi_ice import SolverParams
     from taichi_ice.bench import remove_overlapping_floes
     from taichi_ice.hull import drillship_hull
 
@@ -181,8 +178,6 @@ def test_still_floe_skips_are_exact(flexural_strength):
 
 
 def _stirred_run(skip_still, steps=150, tolerance=0.0):
-    from taichi_ice import SolverParams
-
     f = packed_field(seed=4)
     tank = IceTank(f, None, tank=TankParams(10.0, 5.0), ice=IceParams(restitution=0.1),
                    solver=SolverParams(tolerance=tolerance))
@@ -256,7 +251,6 @@ def test_solver_tolerance_leaves_the_vessel_contacts_exact():
     ``solver.tolerance`` every contact unit is a vessel contact, which the tolerance leaves
     alone, so the run equals the exact run bit for bit (poses, velocities and the loads on
     the hull)."""
-    from taichi_ice import SolverParams
     from taichi_ice.hull import drillship_hull
 
     eta = np.array([3.8, -2.5, 0.0])
@@ -325,8 +319,6 @@ def test_records_hold_the_step_constants_of_the_passes():
 
 def _walled_run(cpu_parallel):
     """A stirred packed field driven against the tank's walls: floe-floe and wall contacts."""
-    from taichi_ice import SolverParams
-
     f = packed_field(seed=5)
     tank = IceTank(f, None, tank=TankParams(10.0, 5.0), ice=IceParams(restitution=0.1),
                    solver=SolverParams(cpu_parallel=cpu_parallel))
