@@ -169,6 +169,46 @@ def _release(key, pair, token):
     _POOL.setdefault(key, []).append(pair)
 
 
+def _check_polygons(v: np.ndarray, nv: np.ndarray) -> None:
+    """The floe polygon contract the solver relies on: ``3 <= n_vertices <= M``, finite,
+    counter-clockwise and convex, about the centroid (the origin strictly inside; the
+    separating-axis test bounds a polygon's vertices by its reference point). Raises
+    ValueError naming the first floe that breaks it."""
+    if v.ndim != 3 or v.shape[-1] != 2 or nv.shape != v.shape[:1]:
+        raise ValueError(f"field.vertices has shape {v.shape} and field.n_vertices "
+                         f"{nv.shape}: expected (N, M, 2) and (N,)")
+    if v.shape[0] == 0:
+        return
+    M = v.shape[1]
+    bad = np.flatnonzero((nv < 3) | (nv > M))
+    if bad.size:
+        raise ValueError(f"floe {bad[0]}: n_vertices = {nv[bad[0]]}, allowed [3, {M}]")
+    bad = np.flatnonzero(~np.isfinite(v).all(axis=(1, 2)))
+    if bad.size:
+        raise ValueError(f"floe {bad[0]}: vertices must be finite")
+    k = np.arange(M)
+    live = k[None, :] < nv[:, None]
+    nxt = np.where(k[None, :] + 1 < nv[:, None], k[None, :] + 1, 0)
+    p0 = v
+    p1 = np.take_along_axis(v, nxt[..., None], axis=1)
+    p2 = np.take_along_axis(v, np.take_along_axis(nxt, nxt, axis=1)[..., None], axis=1)
+    e1 = p1 - p0
+    e2 = p2 - p1
+    turn = e1[..., 0] * e2[..., 1] - e1[..., 1] * e2[..., 0]  # > 0 at a CCW convex corner
+    ln = np.hypot(e1[..., 0], e1[..., 1])
+    # the origin's distance inside each edge line (> 0: inside)
+    side = (e1[..., 1] * p0[..., 0] - e1[..., 0] * p0[..., 1]) / np.maximum(ln, 1e-300)
+    scale = np.maximum(np.abs(v).max(axis=(1, 2)), 1e-300)[:, None] ** 2
+    bad = np.flatnonzero((live & (turn < -1e-12 * scale)).any(axis=1))
+    if bad.size:
+        raise ValueError(f"floe {bad[0]}: the polygon must be counter-clockwise and convex")
+    bad = np.flatnonzero((live & (ln > 0.0) & (side <= 0.0)).any(axis=1))
+    if bad.size:
+        raise ValueError(f"floe {bad[0]}: the vertices must be about the floe's centroid (the "
+                         f"origin inside the polygon); the least distance of the origin "
+                         f"inside an edge is {side[bad[0]][live[bad[0]]].min():.3g} m")
+
+
 def _walk_order(pos: np.ndarray, cell: float, ncx: int, ncy: int, width: float,
                 grid_cols: bool) -> np.ndarray:
     """Floe indices in the order of the solver's walk: by grid cell, line by line
@@ -226,6 +266,7 @@ class IceTank:
         v = np.asarray(field.vertices, dtype=np.float64)
         nv = np.asarray(field.n_vertices, dtype=np.int32)
         n0 = v.shape[0]  # 0 is open water (a calm-water resistance run)
+        _check_polygons(v, nv)
         self.thickness = float(self.ice.thickness if self.ice.thickness is not None
                                else field.thickness)
         self.draft = self.thickness * self.ice.density / self.water.density

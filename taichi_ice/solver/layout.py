@@ -44,6 +44,9 @@ GRAV, Z_EQ, HULL_D, HEAVE_ZETA, TILT_ZETA, C_VERT, BREAK_TAU, MAX_TILT, SLEEP_TO
 SOLVE_TOL = 43
 N_PRM = 48
 # ---- model int slots (m.gi) ----------------------------------------------------------------
+#: SKIP_STILL: 1 turns on the exact shortcuts (still-floe and motion-bound pair skips, quiet and
+#: open contact units, the pruned separating-axis search, the hull's corner filter); 0 (tests
+#: only) runs every test and update in full, the reference the shortcuts must equal bit for bit
 NCX, NCY, KH, HAS_HULL, SKIP_STILL, VERTICAL = 0, 1, 2, 3, 4, 5
 #: 1: the grid's cells are stored column by column (lines of constant x along y), 0: row by
 #: row; the lines run along the tank's shorter side (:func:`cell_index`)
@@ -143,6 +146,9 @@ PE_APART = 4095
 #: m; a pair is skipped on the motion bound only with this much to spare over the margin
 #: (far above the rounding of the bound in f32 or f64)
 MOTION_SAFETY = 5.0e-5
+#: m; the separating-axis test skips an edge's vertex loop only when the bound on that edge's
+#: separation is below the answer by this much (far above the rounding of either in f32 or f64)
+SAT_SLACK = 5.0e-5
 #: m/s; a contact whose tangential relative velocity exceeds this at the end of a step is
 #: sliding (dynamic friction next step), otherwise sticking (static friction)
 SLIDE_EPS = 2.0e-3

@@ -109,6 +109,7 @@ from .layout import (
     REBUILD_KEEP,
     REST,
     REST_THR,
+    SAT_SLACK,
     SEP,
     SIG_C,
     SKIN,
@@ -207,21 +208,50 @@ def mid_height(m: ti.template(), s: ti.template(), a, p):
 # planar SAT (on the projected polygons)
 # =============================================================================================
 @ti.func
-def max_separation(s: ti.template(), A, ca, B, cb, margin):
-    """Largest separation of polygon B from the edge lines of polygon A (SAT), early exit."""
+def max_separation(s: ti.template(), A, ca, B, cb, margin, prune):
+    """Largest separation of polygon B from the edge lines of polygon A (SAT), early exit:
+    the edge of A and the separation, those of the plain loop over every edge and vertex
+    (first largest; the first edge beyond ``margin`` when there is one), with fewer vertex
+    loops.
+
+    B's reference point ``s.x[B]`` lies inside its projected polygon (the vertices are about
+    the centroid, checked when the floes are set), so its separation ``u_e`` from the line of
+    edge ``e`` bounds the least separation of B's vertices, ``sm_e <= u_e``. The exact
+    ``sm`` of the edge with the largest ``u`` is a lower bound ``T`` on the answer. An edge
+    with ``u_e + SAT_SLACK < T`` and ``u_e + SAT_SLACK <= margin`` is then neither the answer
+    nor an early exit, and its vertex loop is skipped: the result is bit for bit that of the
+    plain loop. For two floes in contact this leaves the one or two edges facing B. With
+    ``prune`` 0 (the exact shortcuts off, ``m.gi[SKIP_STILL]``) every edge is searched."""
+    xb = s.x[B]
+    eg = 0
+    ug = -BIG
+    for e in range(ca):
+        u = s.wn[A, e].dot(xb - s.wv[A, e])
+        if u > ug:
+            ug = u
+            eg = e
+    ng = s.wn[A, eg]
+    ag = s.wv[A, eg]
+    T = BIG
+    for k in range(cb):
+        T = ti.min(T, ng.dot(s.wv[B, k] - ag))
     best = -BIG
     be = 0
     for e in range(ca):
         nn = s.wn[A, e]
         av = s.wv[A, e]
-        sm = BIG
-        for k in range(cb):
-            sm = ti.min(sm, nn.dot(s.wv[B, k] - av))
-        if sm > best:
-            best = sm
-            be = e
-        if sm > margin:
-            break
+        u = nn.dot(xb - av) + SAT_SLACK
+        if e == eg or u >= T or u > margin or prune == 0:
+            sm = T
+            if e != eg:
+                sm = BIG
+                for k in range(cb):
+                    sm = ti.min(sm, nn.dot(s.wv[B, k] - av))
+            if sm > best:
+                best = sm
+                be = e
+            if sm > margin:
+                break
     return be, best
 
 
@@ -279,7 +309,7 @@ def clip_pair(s: ti.template(), R, c_ref, e1, I, c_inc, margin):
 
 
 @ti.func
-def polygon_contact(s: ti.template(), A, ca, B, cb, margin):
+def polygon_contact(s: ti.template(), A, ca, B, cb, margin, prune):
     """Convex polygon A vs convex polygon B (world vertices in ``s.wv``).
 
     SAT on the edge normals of both polygons (early exit on a separating axis), then
@@ -300,11 +330,11 @@ def polygon_contact(s: ti.template(), A, ca, B, cb, margin):
     ref_a = 1
     edge_b = 0
     feat = 0
-    ea, sa = max_separation(s, A, ca, B, cb, margin)
+    ea, sa = max_separation(s, A, ca, B, cb, margin, prune)
     axis = ea
     sep_axis = sa
     if sa <= margin:
-        eb, sb = max_separation(s, B, cb, A, ca, margin)
+        eb, sb = max_separation(s, B, cb, A, ca, margin, prune)
         axis = 1024 + eb
         sep_axis = sb
         if sb <= margin:
@@ -609,6 +639,31 @@ def hull_contacts(m: ti.template(), s: ti.template(), a, ca):
         # hull's bottom corners against the floe's top face
         n1 = 2 * ca
         n2 = n1 + 2 * ca * KHn
+        # the hull corner lines and bottom corners that can touch this floe at all (bit j of
+        # ``near``; every line when the hull has more than 62 corners or the exact shortcuts
+        # are off, ``m.gi[SKIP_STILL]`` 0): a hit of an edge of
+        # the floe on corner line j has the two closest points within max(h, margin) of each
+        # other, and the floe point within radius + h/2 of the centroid ``c0``, so c0 is
+        # within ``reach`` of the line; a bottom corner must lie over the floe's polygon, so
+        # within its radius of c0. The hits and their order are those without this filter.
+        reach = m.radius[a] + 0.5 * h + ti.max(h, margin) + SAT_SLACK
+        near = ti.cast(-1, ti.i64)
+        nearb = ti.cast(-1, ti.i64)
+        if KHn <= 62 and m.gi[SKIP_STILL] == 1:
+            near = ti.cast(0, ti.i64)
+            nearb = ti.cast(0, ti.i64)
+            rb2 = (m.radius[a] + SAT_SLACK) ** 2
+            for j in range(KHn):
+                wj = s.wv[H, j]
+                cdj = s.hcw[j]
+                vv = ti.Vector([cdj[0], cdj[1], 1.0])
+                w0 = c0 - ti.Vector([wj[0], wj[1], 0.0])
+                if w0.cross(vv).norm_sqr() <= reach * reach * vv.norm_sqr():
+                    near |= ti.cast(1, ti.i64) << j
+                bc = wj - D * cdj
+                dc = bc - ti.Vector([c0[0], c0[1]])
+                if dc.norm_sqr() <= rb2:
+                    nearb |= ti.cast(1, ti.i64) << j
         for q in range(n2 + KHn):
             hit = 0
             n = ti.Vector([0.0, 0.0, -1.0])
@@ -630,72 +685,74 @@ def hull_contacts(m: ti.template(), s: ti.template(), a, ca):
                     pc = p - 0.5 * phi * n
                     sep = phi
             elif q < n2:
-                qq = q - n1
-                e = qq // KHn  # floe edge: vertex e // 2 -> next, top (e odd) or bottom
-                j = qq % KHn  # hull corner line at waterline vertex j
-                k = e // 2
-                zz = -0.5 * h
-                if e % 2 == 1:
-                    zz = 0.5 * h
-                v0 = m.verts[a, k]
-                v1 = m.verts[a, (k + 1) % ca]
-                P0 = c0 + R @ ti.Vector([cs * v0[0] - sn * v0[1], sn * v0[0] + cs * v0[1], zz])
-                P1 = c0 + R @ ti.Vector([cs * v1[0] - sn * v1[1], sn * v1[0] + cs * v1[1], zz])
-                u = P1 - P0
-                wj = s.wv[H, j]
-                cdj = s.hcw[j]
-                vv = ti.Vector([cdj[0], cdj[1], 1.0])
-                Q0 = ti.Vector([wj[0], wj[1], 0.0])
-                nn = u.cross(vv)
-                ln = nn.norm()
-                # out of the hull at that corner: the sum of its two faces' 3-D normals
-                o = s.hn3w[j] + s.hn3w[(j + KHn - 1) % KHn]
-                on = ln * o.norm()
-                # skip an edge nearly parallel to the corner line, or one whose normal is
-                # nearly tangent to both faces (its orientation would be ill-defined)
-                if ln > 1.0e-9 * u.norm() * vv.norm() and ti.abs(nn.dot(o)) > 0.1 * on:
-                    nn = nn / ln
-                    if nn.dot(o) < 0.0:
-                        nn = -nn
-                    # closest points of the segment P0 + s u and the line Q0 + t vv
-                    w0 = P0 - Q0
-                    aa = u.dot(u)
-                    bb = u.dot(vv)
-                    cc = vv.dot(vv)
-                    dd = u.dot(w0)
-                    ee = vv.dot(w0)
-                    den = aa * cc - bb * bb
-                    sp = (bb * ee - cc * dd) / den
-                    tp = (aa * ee - bb * dd) / den
-                    if 0.0 <= sp <= 1.0 and -D <= tp:
-                        pf = P0 + sp * u
-                        ph = Q0 + tp * vv
-                        d = nn.dot(pf - ph)
-                        if -h <= d <= margin:
-                            phi, _kf = hull_distance(m, s, pf)
-                            if phi <= margin:
-                                hit = 1
-                                n = nn
-                                # the floe point is inside the hull by no more than -phi
-                                # (exact for a convex solid): never report a deeper overlap
-                                sep = ti.max(d, phi)
-                                pc = 0.5 * (pf + ph)
+                if (near >> ti.min((q - n1) % KHn, 62)) & 1 == 1:
+                    qq = q - n1
+                    e = qq // KHn  # floe edge: vertex e // 2 -> next, top (e odd) or bottom
+                    j = qq % KHn  # hull corner line at waterline vertex j
+                    k = e // 2
+                    zz = -0.5 * h
+                    if e % 2 == 1:
+                        zz = 0.5 * h
+                    v0 = m.verts[a, k]
+                    v1 = m.verts[a, (k + 1) % ca]
+                    P0 = c0 + R @ ti.Vector([cs * v0[0] - sn * v0[1], sn * v0[0] + cs * v0[1], zz])
+                    P1 = c0 + R @ ti.Vector([cs * v1[0] - sn * v1[1], sn * v1[0] + cs * v1[1], zz])
+                    u = P1 - P0
+                    wj = s.wv[H, j]
+                    cdj = s.hcw[j]
+                    vv = ti.Vector([cdj[0], cdj[1], 1.0])
+                    Q0 = ti.Vector([wj[0], wj[1], 0.0])
+                    nn = u.cross(vv)
+                    ln = nn.norm()
+                    # out of the hull at that corner: the sum of its two faces' 3-D normals
+                    o = s.hn3w[j] + s.hn3w[(j + KHn - 1) % KHn]
+                    on = ln * o.norm()
+                    # skip an edge nearly parallel to the corner line, or one whose normal is
+                    # nearly tangent to both faces (its orientation would be ill-defined)
+                    if ln > 1.0e-9 * u.norm() * vv.norm() and ti.abs(nn.dot(o)) > 0.1 * on:
+                        nn = nn / ln
+                        if nn.dot(o) < 0.0:
+                            nn = -nn
+                        # closest points of the segment P0 + s u and the line Q0 + t vv
+                        w0 = P0 - Q0
+                        aa = u.dot(u)
+                        bb = u.dot(vv)
+                        cc = vv.dot(vv)
+                        dd = u.dot(w0)
+                        ee = vv.dot(w0)
+                        den = aa * cc - bb * bb
+                        sp = (bb * ee - cc * dd) / den
+                        tp = (aa * ee - bb * dd) / den
+                        if 0.0 <= sp <= 1.0 and -D <= tp:
+                            pf = P0 + sp * u
+                            ph = Q0 + tp * vv
+                            d = nn.dot(pf - ph)
+                            if -h <= d <= margin:
+                                phi, _kf = hull_distance(m, s, pf)
+                                if phi <= margin:
+                                    hit = 1
+                                    n = nn
+                                    # the floe point is inside the hull by no more than -phi
+                                    # (exact for a convex solid): never report a deeper overlap
+                                    sep = ti.max(d, phi)
+                                    pc = 0.5 * (pf + ph)
             else:
-                # a bottom corner of the hull against the floe's top face
-                j = q - n2
-                bc = s.wv[H, j] - D * s.hcw[j]
-                best = -BIG
-                for e in range(ca):
-                    best = ti.max(best, s.wn[a, e].dot(bc - s.wv[a, e]))
-                if best <= 0.0:
-                    zt = mid_height(m, s, a, bc) + 0.5 * h
-                    d = -D - zt
-                    if -h <= d <= margin:
-                        # the floe's top under the corner is inside the hull by <= -phi
-                        phi, _kf = hull_distance(m, s, ti.Vector([bc[0], bc[1], zt]))
-                        hit = 1
-                        sep = ti.max(d, phi)
-                        pc = ti.Vector([bc[0], bc[1], -D - 0.5 * sep])
+                if (nearb >> ti.min(q - n2, 62)) & 1 == 1:
+                    # a bottom corner of the hull against the floe's top face
+                    j = q - n2
+                    bc = s.wv[H, j] - D * s.hcw[j]
+                    best = -BIG
+                    for e in range(ca):
+                        best = ti.max(best, s.wn[a, e].dot(bc - s.wv[a, e]))
+                    if best <= 0.0:
+                        zt = mid_height(m, s, a, bc) + 0.5 * h
+                        d = -D - zt
+                        if -h <= d <= margin:
+                            # the floe's top under the corner is inside the hull by <= -phi
+                            phi, _kf = hull_distance(m, s, ti.Vector([bc[0], bc[1], zt]))
+                            hit = 1
+                            sep = ti.max(d, phi)
+                            pc = ti.Vector([bc[0], bc[1], -D - 0.5 * sep])
             if hit == 1:
                 write_contact(m, s, a, H, n, pc, sep, 0.0, 1, mu_s, mu_d,
                               ((H + 2) * 2048 + q) * 2, 1, pc)
@@ -861,7 +918,7 @@ def narrow_floe(m: ti.template(), s: ti.template(), a, serial: ti.template()):
                                             s.racc[a] + s.racc[b], ti.sqrt(dd)])
         if skip == 0:
             cnt, n, p1, s1, p2, s2, refa, eb, axis, feat, sax = polygon_contact(
-                s, a, ca, b, m.nv[b], margin)
+                s, a, ca, b, m.nv[b], margin, m.gi[SKIP_STILL])
             s.pe[a, q] = axis
             if axis >= 0:
                 s.ps[a, q] = ti.Vector([sax, s.dacc[a] + s.dacc[b],

@@ -33,6 +33,28 @@ def test_bad_parameters_name_the_field(make, name):
         make()
 
 
+def _tri(v):
+    """A triangle padded to 8 vertex rows (last vertex repeated)."""
+    v = np.asarray(v, float)
+    return np.vstack([v, np.repeat(v[-1:], 5, axis=0)])
+
+
+@pytest.mark.parametrize("poly, nv, pattern", [
+    (_tri([[0.0, 0.0], [0.4, 0.0], [0.0, 0.4]]), 3, r"floe 1: the vertices must be about"),
+    (_tri([[-0.2, -0.1], [0.0, 0.2], [0.2, -0.1]]), 3, "floe 1: the polygon must be counter"),
+    (_tri([[-0.2, -0.1], [0.2, -0.1], [0.0, 0.2]]), 2, r"floe 1: n_vertices = 2, allowed \[3, 8\]"),
+    (_tri([[-0.2, -0.1], [0.2, np.nan], [0.0, 0.2]]), 3, "floe 1: vertices must be finite"),
+], ids=["not-about-centroid", "clockwise", "too-few-vertices", "not-finite"])
+def test_bad_floe_polygons_name_the_floe(poly, nv, pattern):
+    """The tank refuses a floe polygon that breaks the solver's contract (counter-clockwise,
+    convex, about its centroid, 3 .. M finite vertices) before any kernel runs, naming the
+    floe (index 1: the second of two; the first is a good square)."""
+    f = hand_field([square(0.5), poly], [[2.0, -2.0], [4.0, -2.0]])
+    f.n_vertices[1] = nv
+    with pytest.raises(ValueError, match=pattern):
+        IceTank(f, None, tank=TankParams(10.0, 5.0))
+
+
 def test_reinit_with_other_config_is_refused():
     with pytest.raises(RuntimeError, match="already initialised"):
         taichi_ice.init("cpu", "f32")

@@ -375,3 +375,79 @@ def test_flared_hull_pushes_ice_down_without_entering_the_hull():
     assert max(r.max_hull_penetration for r in res) < HULL_PEN_TOL
     assert np.mean([r.vertical_load_b[0] for r in res]) > 0.0
     assert snap["heave"].min() < -5e-3  # some floe was pushed 5 mm or more down
+
+
+def _hull_ring_run(skip_still):
+    """One step of 160 small floes scattered round the drillship's waterline (offsets -0.1 ..
+    +0.3 m along the face normals), a quarter of them under the hull near its bottom (half of
+    those under its bottom corners), all at random heave and tilt: the contacts of that step
+    (with each hull contact's kind, from its feature key: a prism corner on a face, a floe
+    edge on a corner line, a bottom corner on the floe's top) and the snapshot after it."""
+    import taichi_ice.kernels as K
+    from taichi_ice.hull import drillship_hull
+    from taichi_ice.tank import hull_corners
+
+    hull = drillship_hull()
+    eta = np.array([6.0, -3.0, 0.3])
+    c, s = math.cos(eta[2]), math.sin(eta[2])
+    wl = hull.vertices_b @ np.array([[c, s], [-s, c]]) + eta[:2]
+    kh = len(wl)
+    bc_b = hull.vertices_b - hull.draught * hull_corners(hull.vertices_b, hull.edge_normal_3d)
+    bc = bc_b @ np.array([[c, s], [-s, c]]) + eta[:2]
+    rng = np.random.default_rng(5)
+    n = 160
+    pos = np.zeros((n, 2))
+    heave = np.zeros(n)
+    for i in range(n):
+        k = int(rng.integers(kh))
+        e = wl[(k + 1) % kh] - wl[k]
+        out = np.array([e[1], -e[0]]) / np.hypot(*e)
+        p = wl[k] + rng.uniform() * e
+        if i % 8 == 0:  # under a bottom corner of the hull, its top at the bottom (-0.4 m)
+            pos[i] = bc[k] + rng.uniform(-0.1, 0.1, 2)
+            heave[i] = -hull.draught - Z_EQ - H / 2 + rng.uniform(-0.02, 0.005)
+        elif i % 4 == 0:  # under the hull near its bottom, inside the waterline
+            pos[i] = p - rng.uniform(0.0, 0.5) * out
+            heave[i] = -hull.draught - Z_EQ - H / 2 + rng.uniform(-0.02, 0.005)
+        else:
+            pos[i] = p + rng.uniform(-0.1, 0.3) * out
+            heave[i] = rng.uniform(-0.05, 0.01)
+    side = rng.uniform(0.12, 0.25, n)
+    f = hand_field([square(a) for a in side], pos, angles=rng.uniform(0, np.pi, n))
+    tank = IceTank(f, hull, tank=TankParams(14.0, 6.0), solver=SolverParams())
+    tank.m.gi[K.SKIP_STILL] = skip_still
+    tank.reset_vessel(eta, [0.2, 0.0, 0.0], mode="towing")
+    tilt = rng.uniform(-1.0, 1.0, (n, 2)) * math.radians(3.0)
+    tank.set_floe_vertical(heave=heave, tilt=tilt)
+    tank.advance(tank.solver.dt)
+    con = tank.contacts()
+    # each hull contact's kind (narrowphase.hull_contacts: key ((H + 2) 2048 + q) 2; candidates
+    # q: 2 nv prism corners, then 2 nv kh edge-on-corner-line, then kh bottom corners)
+    a, idx = tank._record_index()
+    Hh = tank.s.hull_index
+    on_hull = tank.s.cb.to_numpy()[idx] == Hh
+    q = tank.s.ck.to_numpy()[idx][on_hull] // 2 - (Hh + 2) * 2048
+    n1 = 2 * tank.m.nv.to_numpy()[a[on_hull]]
+    n2 = n1 + n1 * kh
+    kinds = dict(corner=int(np.sum(q < n1)), edge=int(np.sum((q >= n1) & (q < n2))),
+                 bottom=int(np.sum(q >= n2)))
+    snap = tank.snapshot()
+    tank.close()
+    return con, kinds, snap
+
+
+def test_hull_contact_filter_is_exact():
+    """The hull contact search skips the candidates of corner lines and bottom corners that
+    cannot reach the floe (a bound from the floe's radius and thickness). Differential test
+    against the search of every candidate (exact shortcuts off): floes scattered round the
+    flared hull and under it give contacts of all three kinds, and the step's contacts (the
+    same points, normals, separations and impulses) and the poses after it are the same bit
+    for bit."""
+    c1, k1, s1 = _hull_ring_run(1)
+    c0, k0, s0 = _hull_ring_run(0)
+    assert k1 == k0
+    assert k1["corner"] > 100 and k1["edge"] > 20 and k1["bottom"] > 5, k1
+    for k in c1:
+        assert np.array_equal(c1[k], c0[k]), k
+    for k in ("position_t", "angle", "velocity_t", "omega", "heave", "roll", "pitch"):
+        assert np.array_equal(s1[k], s0[k]), k
