@@ -204,7 +204,9 @@ class SolverParams:
         drop to zero), so that converged contacts go quiet and the exact skips pass them by
         (:func:`taichi_ice.solver.contact.update_unit`). Each such contact's velocity error
         may then stay up to ``tolerance``, of either sign. The vessel's contacts are always
-        solved exactly
+        solved exactly. Measured in Case 2 over ten sensor seeds (README, "An eighth
+        round"): 1e-4 leaves the DP errors alone and lowers the mean sway ice load by about
+        4 % (two standard errors)
     capacity_factor : floe capacity = ceil(capacity_factor * N0), [1, 16]
     max_contacts_per_floe : contact slots owned by one floe, [4, 128]
     contact_margin : m, [0, 1]; speculative contact distance
