@@ -186,27 +186,22 @@ def _check_polygons(v: np.ndarray, nv: np.ndarray) -> None:
     bad = np.flatnonzero(~np.isfinite(v).all(axis=(1, 2)))
     if bad.size:
         raise ValueError(f"floe {bad[0]}: vertices must be finite")
-    k = np.arange(M)
-    live = k[None, :] < nv[:, None]
-    nxt = np.where(k[None, :] + 1 < nv[:, None], k[None, :] + 1, 0)
-    p0 = v
-    p1 = np.take_along_axis(v, nxt[..., None], axis=1)
-    p2 = np.take_along_axis(v, np.take_along_axis(nxt, nxt, axis=1)[..., None], axis=1)
-    e1 = p1 - p0
-    e2 = p2 - p1
-    turn = e1[..., 0] * e2[..., 1] - e1[..., 1] * e2[..., 0]  # > 0 at a CCW convex corner
-    ln = np.hypot(e1[..., 0], e1[..., 1])
-    # the origin's distance inside each edge line (> 0: inside)
-    side = (e1[..., 1] * p0[..., 0] - e1[..., 0] * p0[..., 1]) / np.maximum(ln, 1e-300)
-    scale = np.maximum(np.abs(v).max(axis=(1, 2)), 1e-300)[:, None] ** 2
-    bad = np.flatnonzero((live & (turn < -1e-12 * scale)).any(axis=1))
+    live = np.arange(M)[None, :] < nv[:, None]
+    nrm = edge_normals(v, nv)  # outward unit normals of the edges k -> k + 1 (0: no edge)
+    edge = live & (np.abs(nrm).sum(axis=-1) > 0.0)  # live edges of nonzero length
+    off = (nrm * v).sum(axis=-1)  # n_k . p_k: the origin's distance inside edge k's line
+    # every live vertex on the inner side of every edge line: counter-clockwise and convex
+    out = np.einsum("nek,njk->nej", nrm, v) - off[..., None]
+    scale = np.maximum(np.abs(v).max(axis=(1, 2)), 1e-300)[:, None, None]
+    bad = np.flatnonzero((edge[..., None] & live[:, None, :] & (out > 1e-9 * scale))
+                         .any(axis=(1, 2)))
     if bad.size:
         raise ValueError(f"floe {bad[0]}: the polygon must be counter-clockwise and convex")
-    bad = np.flatnonzero((live & (ln > 0.0) & (side <= 0.0)).any(axis=1))
+    bad = np.flatnonzero((edge & (off <= 0.0)).any(axis=1))
     if bad.size:
         raise ValueError(f"floe {bad[0]}: the vertices must be about the floe's centroid (the "
                          f"origin inside the polygon); the least distance of the origin "
-                         f"inside an edge is {side[bad[0]][live[bad[0]]].min():.3g} m")
+                         f"inside an edge is {off[bad[0]][edge[bad[0]]].min():.3g} m")
 
 
 def _walk_order(pos: np.ndarray, cell: float, ncx: int, ncy: int, width: float,
