@@ -59,9 +59,10 @@ def run_bench_cli(args) -> dict:
     precision = args.precision or "f64"
     init(arch=args.arch, precision=precision)
     par = bool(getattr(args, "cpu_parallel", False))
+    pipe = getattr(args, "pipeline", None)
     runs = [run_bench(args.floes, args.seconds, dt=args.dt, arch=args.arch,
                       precision=precision, iterations=args.iterations, cpu_parallel=par,
-                      stir=args.stir, tolerance=args.tolerance)
+                      stir=args.stir, tolerance=args.tolerance, pipeline=pipe)
             for _ in range(max(1, args.repeat))]
     rtfs = [r["realtime_factor"] for r in runs]
     out = dict(runs[0])
@@ -70,7 +71,8 @@ def run_bench_cli(args) -> dict:
     out["realtime_factor_runs"] = rtfs
     prof = run_bench(args.floes, min(args.seconds, 1.0), dt=args.dt, arch=args.arch,
                      precision=precision, iterations=args.iterations, profile=True,
-                     cpu_parallel=par, stir=args.stir, tolerance=args.tolerance)
+                     cpu_parallel=par, stir=args.stir, tolerance=args.tolerance,
+                     pipeline=pipe)
     out["phase_ms_per_step"] = prof["phase_ms_per_step"]
     out["profiled_realtime_factor"] = prof["realtime_factor"]
     if args.peer:
@@ -117,11 +119,12 @@ def run_sweep_cli(args, sizes: list[int]) -> dict:
     precision = args.precision or "f64"
     init(arch=args.arch, precision=precision)
     par = bool(getattr(args, "cpu_parallel", False))
+    pipe = getattr(args, "pipeline", None)
     rows = []
     for n in sizes:
         runs = [run_bench(n, args.seconds, dt=args.dt, arch=args.arch, precision=precision,
                           iterations=args.iterations, cpu_parallel=par, stir=args.stir,
-                          tolerance=args.tolerance)
+                          tolerance=args.tolerance, pipeline=pipe)
                 for _ in range(max(1, args.repeat))]
         rows.append(dict(floes=runs[0]["floes"], requested=n,
                          realtime_factor=statistics.median(r["realtime_factor"] for r in runs),

@@ -161,6 +161,7 @@ def tank_params(sc: Scenario) -> dict:
                                 tolerance=sc.solver.tolerance,
                                 capacity_factor=sc.solver.capacity_factor,
                                 cpu_parallel=sc.solver.cpu_parallel,
+                                cpu_pipeline=sc.solver.cpu_pipeline,
                                 vertical=sc.solver.vertical,
                                 breaking_load_time=sc.solver.breaking_load_time,
                                 max_tilt_deg=sc.solver.max_tilt_deg,

@@ -508,9 +508,14 @@ class Engine:
                 # The worker processes start with SIGINT ignored (inherited), so that Ctrl-C in
                 # the terminal reaches only this process, which cancels the cases and closes
                 # the cluster cleanly (instead of every worker dying with a traceback).
+                # Each worker's Taichi gets its share of the cores: the pipelined step
+                # (solver.cpu_pipeline) spins on two threads, and two such workers per core
+                # would wait for each other's time slices
+                share = max(1, (os.cpu_count() or 1) // n)
                 with _sigint_ignored():
                     self._cluster = LocalCluster(n_workers=n, threads_per_worker=1,
-                                                 processes=True, dashboard_address=None)
+                                                 processes=True, dashboard_address=None,
+                                                 env={"ICETANK_CPU_THREADS": str(share)})
                 self._client = Client(self._cluster)
         return self._client
 

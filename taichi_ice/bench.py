@@ -41,8 +41,10 @@ def remove_overlapping_floes(field, polygon_t: np.ndarray, margin: float = 0.0):
 
 
 def bench_scene(n_floes: int, *, dt: float = 0.01, iterations: int = 10, seed: int = 0,
-                breaking: bool = False, cpu_parallel: bool = False, tolerance: float = 0.0):
-    """Build the standard bench tank (requires :func:`taichi_ice.init` first)."""
+                breaking: bool = False, cpu_parallel: bool = False, tolerance: float = 0.0,
+                pipeline: bool | None = None):
+    """Build the standard bench tank (requires :func:`taichi_ice.init` first). ``pipeline``:
+    ``solver.cpu_pipeline`` (None: the solver's default)."""
     from .field import standard_bench_field
     from .hull import drillship_hull
     from .params import FrictionParams, SolverParams, TankParams
@@ -55,7 +57,9 @@ def bench_scene(n_floes: int, *, dt: float = 0.01, iterations: int = 10, seed: i
     field = remove_overlapping_floes(field, poly, margin=0.01)
     tank = IceTank(field, hull, tank=TankParams(75.0, 18.0, 2.5), friction=FrictionParams(),
                    solver=SolverParams(dt=dt, iterations=iterations, breaking=breaking,
-                                       cpu_parallel=cpu_parallel, tolerance=tolerance))
+                                       cpu_parallel=cpu_parallel, tolerance=tolerance,
+                                       **({} if pipeline is None
+                                          else dict(cpu_pipeline=bool(pipeline)))))
     tank.reset_vessel(HULL_START_T, (TOW_SPEED, 0.0, 0.0), mode="towing")
     return tank
 
@@ -63,14 +67,15 @@ def bench_scene(n_floes: int, *, dt: float = 0.01, iterations: int = 10, seed: i
 def run_bench(n_floes: int, seconds: float = 5.0, dt: float = 0.01, arch: str = "cpu",
               precision: str = "f64", iterations: int = 10, warmup_steps: int = 20,
               profile: bool = False, seed: int = 0, cpu_parallel: bool = False,
-              stir: float = 0.0, tolerance: float = 0.0) -> dict:
+              stir: float = 0.0, tolerance: float = 0.0, pipeline: bool | None = None) -> dict:
     """Time the standard scene.
 
     ``stir`` (m/s, >= 0) gives every floe a random velocity before the warm-up (each
     component normal with that standard deviation, and a yaw rate of ``stir / radius``), so
     that the whole field moves and collides instead of resting ahead of the hull: the cost of
     a field with no still floes. ``tolerance``: the contact solve's velocity tolerance
-    (``solver.tolerance``, m/s; 0: exact).
+    (``solver.tolerance``, m/s; 0: exact). ``pipeline``: ``solver.cpu_pipeline`` (None: the
+    solver's default).
 
     Returns
     -------
@@ -78,7 +83,8 @@ def run_bench(n_floes: int, seconds: float = 5.0, dt: float = 0.01, arch: str = 
     contacts_per_floe (contact points per floe at the end of the timed run),
     phase_ms_per_step (broadphase, narrowphase, solve, integrate; only with ``profile``:
     a ``ti.sync()`` between phases), arch, precision, execution (``cpu-serial``,
-    ``cpu-threaded`` or ``gpu``, see :attr:`IceTank.execution`), max_penetration, tau_ice_b.
+    ``cpu-pipelined``, ``cpu-threaded`` or ``gpu``, see :attr:`IceTank.execution`),
+    max_penetration, tau_ice_b.
     """
     from . import runtime
 
@@ -86,7 +92,7 @@ def run_bench(n_floes: int, seconds: float = 5.0, dt: float = 0.01, arch: str = 
     if not stir >= 0.0:
         raise ValueError(f"stir={stir!r}: must be >= 0 m/s")
     tank = bench_scene(n_floes, dt=dt, iterations=iterations, seed=seed,
-                       cpu_parallel=cpu_parallel, tolerance=tolerance)
+                       cpu_parallel=cpu_parallel, tolerance=tolerance, pipeline=pipeline)
     if stir > 0.0:
         rng = np.random.default_rng(seed + 1)
         n = tank.n_floes

@@ -6,7 +6,9 @@ from .solver.broadphase import k_brute_pairs, k_clear_cells, k_grid_pairs  # noq
 from .solver.hydro import drag_update, hydrostatic_load, vertical_update  # noqa: F401
 from .solver.layout import *  # noqa: F401,F403
 from .solver.step import (  # noqa: F401
+    DUO_GRAIN,
     SOLVE_CHUNK,
+    k_advance_duo,
     k_advance_serial,
     k_begin_period,
     k_broadphase,

@@ -226,7 +226,10 @@ class State:
         #: per pass the next block to solve
         self.blk_last = ti.field(ti.i32, shape=NB)
         self.blk_hi = ti.field(ti.i32, shape=(C * max_contacts) // K.SCHED_BLOCK + 1)
-        self.front = ti.field(ti.i32, shape=256)  # solver.iterations is at most 200
+        # solver.iterations is at most 200; one cache line per pass (layout.FRONT_STRIDE)
+        self.front = ti.field(ti.i32, shape=256 * K.FRONT_STRIDE)
+        #: the pipelined step's shared slots (layout.DU_CLAIM ..; solver.step.duo_step)
+        self.duo = ti.field(ti.i32, shape=K.N_DUO)
         self.ck = ti.field(ti.i32, shape=CK)  # feature keys
         self.pcn = ti.field(ti.i32)  # previous step's contacts (warm start)
         #: the warm-start memory, flat like the records, one buffer per step parity
@@ -261,6 +264,10 @@ class State:
         self.uacc = ti.field(ti.i64, shape=())  # area under the hull bottom, this step
         self.si = ti.field(ti.i32, shape=K.N_SI)
         self.sd = ti.field(float, shape=K.N_SD)
+        #: the integration's maxima (MAX_SPD, MAX_CRUSH at SDI_OFF + q), apart from the narrow
+        #: phase's in s.sd: on the pipelined step two threads write them at once; the report
+        #: gives the larger of the two
+        self.sdi = ti.field(float, shape=K.SDI_OFF + K.N_SD + 32)
         self.ctrl = ti.field(float, shape=K.N_CTRL)
         self.hacc = ti.field(float, shape=K.N_HACC)
         self.ke_fix = ti.field(ti.i64, shape=())

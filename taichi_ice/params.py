@@ -226,6 +226,12 @@ class SolverParams:
         from 1k to 64k floes (1.5 to 5 times; only a fully active 64k field ran 1.4 times
         faster threaded). Results are bit-identical either way. Ignored on the GPU (always
         parallel).
+    cpu_pipeline : bool; on the CPU, split the one-thread step between two threads as a
+        pipeline (:func:`taichi_ice.kernels.k_advance_duo`: one thread walks the grid and
+        runs the first Jacobi passes, the other the last passes and the integration).
+        Bit-identical results. Needs Taichi's thread pool to have two threads or more
+        (``taichi_ice.init(cpu_threads=...)``); with one, the one-thread step runs.
+        Ignored with ``cpu_parallel`` and on the GPU
     vertical : bool; floes move in heave, roll and pitch with hydrostatics (default True).
         False locks them to the plane (the planar solver: hull contacts act through their
         horizontal part only; for comparisons)
@@ -250,6 +256,7 @@ class SolverParams:
     breaking: bool = True
     max_splits_per_step: int = 64
     cpu_parallel: bool = False
+    cpu_pipeline: bool = False
     vertical: bool = True
     breaking_load_time: float = 0.05
     max_tilt_deg: float = 80.0
@@ -276,6 +283,10 @@ class SolverParams:
             raise ValueError(f"solver.cpu_parallel={self.cpu_parallel!r}: must be true or "
                              "false")
         object.__setattr__(self, "cpu_parallel", bool(self.cpu_parallel))
+        if not isinstance(self.cpu_pipeline, (bool, np.bool_)):
+            raise ValueError(f"solver.cpu_pipeline={self.cpu_pipeline!r}: must be true or "
+                             "false")
+        object.__setattr__(self, "cpu_pipeline", bool(self.cpu_pipeline))
         if not isinstance(self.vertical, (bool, np.bool_)):
             raise ValueError(f"solver.vertical={self.vertical!r}: must be true or false")
         object.__setattr__(self, "vertical", bool(self.vertical))

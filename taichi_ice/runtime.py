@@ -7,9 +7,11 @@ field allocated afterwards uses it.
 
 from __future__ import annotations
 
+import os
+
 import taichi as ti
 
-__all__ = ["init", "is_initialized", "precision", "arch", "SolverDivergedError",
+__all__ = ["init", "is_initialized", "precision", "arch", "cpu_threads", "SolverDivergedError",
            "GPUUnavailableError"]
 
 _STATE: dict = {"initialized": False, "arch": None, "precision": None}
@@ -46,7 +48,9 @@ def init(arch: str = "cpu", precision: str = "f64", *, cpu_threads: int | None =
     precision : {"f64", "f32"}
         Floating point type of all kernels and fields.
     cpu_threads : int, optional
-        Number of CPU worker threads (default: all cores).
+        Number of CPU worker threads (default: the environment variable
+        ``ICETANK_CPU_THREADS`` if set, else all cores). With one thread the pipelined step
+        (``solver.cpu_pipeline``) falls back to the one-thread step.
     debug : bool
         Taichi debug mode (bounds checks; slow).
     force : bool
@@ -70,6 +74,17 @@ def init(arch: str = "cpu", precision: str = "f64", *, cpu_threads: int | None =
     # one-thread and the threaded kernels (compiled differently) agree bit for bit
     kw = dict(default_fp=fp, default_ip=ti.i32, debug=debug, offline_cache=True,
               fast_math=False, log_level=ti.WARN)
+    if cpu_threads is None and os.environ.get("ICETANK_CPU_THREADS", "").strip():
+        raw = os.environ["ICETANK_CPU_THREADS"].strip()
+        try:
+            cpu_threads = int(raw)
+        except ValueError:
+            cpu_threads = 0
+        if cpu_threads < 1:
+            raise ValueError(f"environment variable ICETANK_CPU_THREADS={raw!r}: must be an "
+                             "integer >= 1")
+    if cpu_threads is not None and int(cpu_threads) < 1:
+        raise ValueError(f"cpu_threads={cpu_threads!r}: must be an integer >= 1")
     if arch == "cpu":
         if cpu_threads is not None:
             kw["cpu_max_num_threads"] = int(cpu_threads)
@@ -88,6 +103,13 @@ def init(arch: str = "cpu", precision: str = "f64", *, cpu_threads: int | None =
 def runtime_token() -> int:
     """Counter of (re-)initialisations (fields of an older runtime are invalid)."""
     return int(_STATE.get("generation", 0))
+
+
+def cpu_threads() -> int:
+    """Threads in Taichi's CPU thread pool (``cpu_threads`` of :func:`init`, else all
+    cores)."""
+    _require()
+    return int(ti.lang.impl.current_cfg().cpu_max_num_threads)
 
 
 def is_initialized() -> bool:

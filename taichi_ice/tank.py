@@ -664,11 +664,17 @@ class IceTank:
     # ------------------------------------------------------------------ stepping
     @property
     def execution(self) -> str:
-        """How a step runs: ``"gpu"``, ``"cpu-threaded"`` (``solver.cpu_parallel``) or
-        ``"cpu-serial"`` (the default on the CPU: whole periods in one launch)."""
+        """How a step runs: ``"gpu"``, ``"cpu-threaded"`` (``solver.cpu_parallel``),
+        ``"cpu-pipelined"`` (``solver.cpu_pipeline``, with two threads or more: whole periods
+        in one launch on two threads) or ``"cpu-serial"`` (whole periods in one launch on one
+        thread)."""
         if runtime.arch() == "gpu":
             return "gpu"
-        return "cpu-threaded" if self.solver.cpu_parallel else "cpu-serial"
+        if self.solver.cpu_parallel:
+            return "cpu-threaded"
+        if self.solver.cpu_pipeline and runtime.cpu_threads() >= 2:
+            return "cpu-pipelined"
+        return "cpu-serial"
 
     def _break_after_step(self) -> bool:
         return math.isfinite(self.bending_capacity) and self.auto_break
@@ -687,7 +693,7 @@ class IceTank:
     def step(self) -> None:
         """One dt step (all phases)."""
         it = self.solver.iterations
-        serial = self.execution == "cpu-serial"
+        serial = self.execution in ("cpu-serial", "cpu-pipelined")
         if self.profile:
             t0 = time.perf_counter()
             K.k_broadphase(self.m, self.s, serial)
@@ -711,6 +717,8 @@ class IceTank:
             ph["narrowphase"] += t2 - t1
             ph["solve"] += t3 - t2
             ph["integrate"] += t4 - t3
+        elif self.execution == "cpu-pipelined":
+            K.k_advance_duo(self.m, self.s, 1, it, 0)
         elif serial:
             K.k_advance_serial(self.m, self.s, 1, it, 0)
         else:
@@ -720,16 +728,17 @@ class IceTank:
     def _run_steps(self, n_steps: int) -> None:
         """``n_steps`` steps; on the serial path in launches of up to :data:`SERIAL_CHUNK`
         steps, each ending early after a step that flags a floe for breaking."""
-        if self.profile or self.execution != "cpu-serial":
+        ex = self.execution
+        if self.profile or ex not in ("cpu-serial", "cpu-pipelined"):
             for _ in range(n_steps):
                 self.step()
             return
+        kern = K.k_advance_duo if ex == "cpu-pipelined" else K.k_advance_serial
         it = self.solver.iterations
         left = n_steps
         while left > 0:
             stop = self._break_after_step()
-            ret = int(K.k_advance_serial(self.m, self.s, min(left, SERIAL_CHUNK), it,
-                                         1 if stop else 0))
+            ret = int(kern(self.m, self.s, min(left, SERIAL_CHUNK), it, 1 if stop else 0))
             done, flagged = divmod(ret, 2)
             left -= done
             self.step_count += done

@@ -58,6 +58,7 @@ from .layout import (
     FBY,
     FBZ,
     FR,
+    FRONT_STRIDE,
     KN,
     KT,
     KT2,
@@ -199,14 +200,17 @@ def all_zero(imp):
 
 
 @ti.func
-def solve_unit(m: ti.template(), s: ti.template(), a, b, c, two, first, it, rd, wr, lazy):
+def solve_unit(m: ti.template(), s: ti.template(), a, b, c, two, first, it, rd, wr, lazy, cq,
+               serial: ti.template()):
     """The unit's update (:func:`update_unit`), or, with ``lazy`` (a shortcut, never in the
     first pass, which computes the effective masses), nothing for an *open* unit: every
     impulse and increment of its points zero and every point staying open
     (:func:`stays_open`). The full update would then leave them all zero (up to the sign of
     a zero, which no later product or comparison can tell) and add nothing, so the result is
-    the same; the check costs the two bodies' velocities and the normal rows. Returns
-    whether an impulse changed."""
+    the same; the check costs the two bodies' velocities and the normal rows. ``cq``:
+    where the open unit is counted (:func:`bump`); ``serial``: no other thread touches the
+    two bodies meanwhile (plain updates, :func:`.layout.add_fixed`). Returns whether an
+    impulse changed."""
     va, wa, vpa, wpa = body_velocity(m, s, a, rd)
     vb, wb, vpb, wpb = body_velocity(m, s, b, rd)
     idle = False
@@ -217,16 +221,16 @@ def solve_unit(m: ti.template(), s: ti.template(), a, b, c, two, first, it, rd, 
                                                            wpa, vb, wb, vpb, wpb)
     now = False
     if idle:
-        ti.atomic_add(s.si[N_IDLE], 1)
+        bump(s, cq, N_IDLE, serial)
     else:
         now = update_unit(m, s, a, b, c, two, first, it, wr, va, wa, vpa, wpa, vb, wb, vpb,
-                          wpb)
+                          wpb, serial)
     return now
 
 
 @ti.func
 def update_unit(m: ti.template(), s: ti.template(), a, b, c, two, first, it, wr, va, wa, vpa,
-                wpa, vb, wb, vpb, wpb):
+                wpa, vb, wb, vpb, wpb, serial: ti.template()):
     """One Jacobi update of a contact unit of floe ``a``: the single point in record ``c``
     (``two`` false), or the two-point manifold in records ``c`` (role 2: it carries the patch
     friction rows) and ``c + 1`` (role 0) against the same body ``b``.
@@ -319,9 +323,14 @@ def update_unit(m: ti.template(), s: ti.template(), a, b, c, two, first, it, wr,
         mark = it
         if before:
             mark = MOVED_TAINT
-        ti.atomic_max(s.moved[a], mark)
-        if b >= 0:
-            ti.atomic_max(s.moved[b], mark)
+        if ti.static(serial):
+            s.moved[a] = ti.max(s.moved[a], mark)
+            if b >= 0:
+                s.moved[b] = ti.max(s.moved[b], mark)
+        else:
+            ti.atomic_max(s.moved[a], mark)
+            if b >= 0:
+                ti.atomic_max(s.moved[b], mark)
     if now or before:
         Jn1 = en1 * n1
         Jn2 = en2 * n2
@@ -330,9 +339,9 @@ def update_unit(m: ti.template(), s: ti.template(), a, b, c, two, first, it, wr,
         Jp = ep1 * n1 + ep2 * n2
         # angular impulses: r x (e n) = e (r x n) for the normal and split rows
         add_impulse(s, wr, a, J, en1 * an1 + en2 * an2 + fa.cross(Jt), Jp,
-                    ep1 * an1 + ep2 * an2, 1)
+                    ep1 * an1 + ep2 * an2, 1, serial)
         add_impulse(s, wr, b, J, en1 * bn1 + en2 * bn2 + fb.cross(Jt), Jp,
-                    ep1 * bn1 + ep2 * bn2, -1)
+                    ep1 * bn1 + ep2 * bn2, -1, serial)
     return now
 
 
@@ -363,7 +372,25 @@ def solve_pass(m: ti.template(), s: ti.template(), it, serial: ti.template()):
     first, rd, wr, skip_on = pass_setup(m, it)
     ti.loop_config(serialize=serial)
     for u in range(s.si[N_UNITS]):
-        solve_listed(m, s, u, it, first, rd, wr, skip_on)
+        solve_listed(m, s, u, it, first, rd, wr, skip_on, 0, serial)
+
+
+@ti.func
+def bump(s: ti.template(), cq, q, serial: ti.template()):
+    """Count one unit in ``s.si[q]`` (``q``: :data:`layout.N_QUIET` or :data:`layout.N_IDLE`)
+    with ``cq = 0``, else in ``s.duo[cq + q]``: the pipelined step's second thread counts
+    apart (the line of ``s.si`` is the first thread's) and adds its counts at the end of
+    the step (:func:`.step.duo_step`). ``serial``: each counter has one writer (plain adds)."""
+    if ti.static(serial):
+        if cq == 0:
+            s.si[q] = s.si[q] + 1
+        else:
+            s.duo[cq + q] = s.duo[cq + q] + 1
+    else:
+        if cq == 0:
+            ti.atomic_add(s.si[q], 1)
+        else:
+            ti.atomic_add(s.duo[cq + q], 1)
 
 
 @ti.func
@@ -375,9 +402,10 @@ def pass_setup(m: ti.template(), it):
 
 
 @ti.func
-def solve_listed(m: ti.template(), s: ti.template(), u, it, first, rd, wr, skip_on):
+def solve_listed(m: ti.template(), s: ti.template(), u, it, first, rd, wr, skip_on, cq,
+                 serial: ti.template()):
     """Unit ``u`` of the list in pass ``it``: skipped if quiet (:func:`solve_pass`), else
-    solved, and its quiet flag set for the next pass."""
+    solved, and its quiet flag set for the next pass (counters: :func:`bump`)."""
     e = s.ul[u]
     a = e[UL_A]
     k = e[UL_K]
@@ -385,10 +413,11 @@ def solve_listed(m: ti.template(), s: ti.template(), u, it, first, rd, wr, skip_
     fl = e[UL_FL]
     quiet = (fl & UL_QUIET) != 0
     if skip_on and quiet and s.moved[a] < it - 1 and (b < 0 or s.moved[b] < it - 1):
-        ti.atomic_add(s.si[N_QUIET], 1)
+        bump(s, cq, N_QUIET, serial)
     else:
         two = (fl & UL_TWO) != 0 and k + 1 < s.cn[a]
-        now = solve_unit(m, s, a, b, s.cbase[a] + k, two, first, it, rd, wr, skip_on)
+        now = solve_unit(m, s, a, b, s.cbase[a] + k, two, first, it, rd, wr, skip_on, cq,
+                         serial)
         q = UL_QUIET
         if now:
             q = 0
@@ -419,14 +448,14 @@ def solve_all(m: ti.template(), s: ti.template(), iters):
     sched_begin(s, iters)
     sched_mark(s, 0, nu)
     sched_limits(s, 0, nblk, 0)
-    sched_run(m, s, iters, nblk)
+    sched_run(m, s, 0, iters, nblk, nu, 0, -1, 0)
 
 
 @ti.func
 def sched_begin(s: ti.template(), iters):
     """Start the pass schedule of a step: no pass has solved a block yet."""
     for it in range(iters):
-        s.front[it] = 0
+        s.front[it * FRONT_STRIDE] = 0
 
 
 @ti.func
@@ -458,23 +487,38 @@ def sched_limits(s: ti.template(), j0, j1, hi):
 
 
 @ti.func
-def sched_run(m: ti.template(), s: ti.template(), iters, nready):
-    """Let the passes take turns, one block each while it is allowed (:func:`solve_all`),
-    over the first ``nready`` blocks (those whose ``s.blk_hi`` is set), until none can go
-    on. Pass 0 may solve any of them; pass ``it`` block ``f`` once pass ``it - 1`` has
-    solved every block up to ``s.blk_hi[f]``."""
-    nu = s.si[N_UNITS]
+def sched_run(m: ti.template(), s: ti.template(), p0, p1, nready, nu, ext, pub, cq):
+    """Let passes ``p0 .. p1 - 1`` take turns, one block each while it is allowed
+    (:func:`solve_all`), over the first ``nready`` blocks (those whose ``s.blk_hi`` is set;
+    ``nu`` units listed), until none can go on. Pass 0 may solve any of them; pass ``it``
+    block ``f`` once pass ``it - 1`` has solved every block up to ``s.blk_hi[f]``. On one
+    thread ``p0 = 0``. The pipelined step (:func:`.step.duo_step`) gives each thread its own
+    passes: then pass ``p0 - 1`` belongs to the other thread, which has solved ``ext`` of
+    its blocks, and with ``pub >= 0`` the blocks done by pass ``p1 - 1`` are published in
+    ``s.duo[pub]`` (an atomic, so the other thread sees them after their results).
+    Returns the number of blocks solved."""
     go = 1
+    done = 0
     while go == 1:
         go = 0
-        for it in range(iters):
-            f = s.front[it]
-            if f < nready and (it == 0 or s.front[it - 1] > s.blk_hi[f]):
+        for it in range(p0, p1):
+            f = s.front[it * FRONT_STRIDE]
+            ok = f < nready
+            if ok and it > 0:
+                prev = ext
+                if it > p0:
+                    prev = s.front[(it - 1) * FRONT_STRIDE]
+                ok = prev > s.blk_hi[f]
+            if ok:
                 first, rd, wr, skip_on = pass_setup(m, it)
                 for u in range(f * SCHED_BLOCK, ti.min(nu, (f + 1) * SCHED_BLOCK)):
-                    solve_listed(m, s, u, it, first, rd, wr, skip_on)
-                s.front[it] = f + 1
+                    solve_listed(m, s, u, it, first, rd, wr, skip_on, cq, True)
+                s.front[it * FRONT_STRIDE] = f + 1
+                if pub >= 0 and it == p1 - 1:
+                    ti.atomic_max(s.duo[pub], f + 1)
                 go = 1
+                done += 1
+    return done
 
 
 @ti.func

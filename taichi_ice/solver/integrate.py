@@ -39,6 +39,7 @@ from .layout import (
     NX,
     NY,
     NZ,
+    SDI_OFF,
     SLEEP_TOL,
     SLIDE_EPS,
     T1X,
@@ -58,13 +59,16 @@ def phase_integrate(m: ti.template(), s: ti.template(), buf, serial: ti.template
         if a < m.ncells_f[None]:
             s.cell_count[a] = 0
         if a < nlive:
-            integrate_floe(m, s, a, buf)
+            integrate_floe(m, s, a, buf, s.si[N_PAR], s.si[MODE], serial)
 
 
 @ti.func
-def integrate_floe(m: ti.template(), s: ti.template(), a, buf):
+def integrate_floe(m: ti.template(), s: ti.template(), a, buf, par, mode, serial: ti.template()):
     """Floe ``a``'s step (impulse totals in buffer ``buf``): velocities, pose, motion sums,
-    friction states and warm-start memory, diagnostics, bending check."""
+    friction states and warm-start memory (buffer ``par = s.si[N_PAR]``), diagnostics, bending
+    check; ``mode = s.si[MODE]``. The caller reads those two once (on the pipelined step the
+    line of ``s.si`` is the other thread's). ``serial``: one thread integrates (the
+    one-thread and the pipelined step), so the step's maxima are plain updates."""
     dt = m.prm[DT]
     H = s.hull_index
     tol = m.prm[SLEEP_TOL]
@@ -118,19 +122,27 @@ def integrate_floe(m: ti.template(), s: ti.template(), a, buf):
                        and thn[0] == th0[0] and thn[1] == th0[1]) else 0
     dpsi = ti.abs(psin - psi0)
     dth = (thn - th0).norm()
-    s.dacc[a] += (xn - x0).norm() + m.radius[a] * (dpsi + dth)
-    s.racc[a] += dpsi + dth
-    ti.atomic_max(s.dispmax[None], (xn - s.x_ref[a]).norm())
+    # the floe's own sums: one writer on every path (no atomic, which for a float in a
+    # parallel loop is a compare-and-swap loop)
+    s.dacc[a] = s.dacc[a] + (xn - x0).norm() + m.radius[a] * (dpsi + dth)
+    s.racc[a] = s.racc[a] + dpsi + dth
+    disp = (xn - s.x_ref[a]).norm()
     spd = v3.norm() + w3.norm() * m.radius[a]
+    if ti.static(serial):
+        s.dispmax[None] = ti.max(s.dispmax[None], disp)
+    else:
+        ti.atomic_max(s.dispmax[None], disp)
     if not (spd == spd):
         ti.atomic_add(s.si[N_NAN], 1)
+    elif ti.static(serial):
+        s.sdi[SDI_OFF + MAX_SPD] = ti.max(s.sdi[SDI_OFF + MAX_SPD], spd)
     else:
-        ti.atomic_max(s.sd[MAX_SPD], spd)
+        ti.atomic_max(s.sdi[SDI_OFF + MAX_SPD], spd)
     # friction states, crushing diagnostics, the ice under the hull
     s.pcn[a] = s.cn[a]
     c0 = s.cbase[a]
     s.pbase[a] = c0
-    wr = s.si[N_PAR]
+    wr = par
     under = 0
     for k in range(s.cn[a]):
         c = c0 + k
@@ -139,7 +151,7 @@ def integrate_floe(m: ti.template(), s: ti.template(), a, buf):
         s.pk[wr, c] = s.ck[c]
         bb = s.cb[c]
         vb, wb, vpb, wpb = body_velocity(m, s, bb, buf)
-        if bb == H and s.si[MODE] == MODE_TOWING:
+        if bb == H and mode == MODE_TOWING:
             vb = ti.Vector([s.v0[H][0], s.v0[H][1], 0.0])
             wb = ti.Vector([0.0, 0.0, s.w0[H]])
         fa = ti.Vector([rec[FAX], rec[FAY], rec[FAZ]])
@@ -163,11 +175,18 @@ def integrate_floe(m: ti.template(), s: ti.template(), a, buf):
         s.pw[wr, c] = ti.Vector([imp[LN], imp[LT], imp[LT2], sliding])
         if rec[CAP] > 0.0:
             ratio = imp[LN] / rec[CAP]
-            ti.atomic_max(s.sd[MAX_CRUSH], ratio)
+            if ti.static(serial):
+                s.sdi[SDI_OFF + MAX_CRUSH] = ti.max(s.sdi[SDI_OFF + MAX_CRUSH], ratio)
+            else:
+                ti.atomic_max(s.sdi[SDI_OFF + MAX_CRUSH], ratio)
             if ratio >= 1.0 - 1e-9:
                 ti.atomic_add(s.si[N_CRUSH], 1)
         if bb == H and rec[NZ] <= -0.999:
             under = 1
     if under == 1:
-        ti.atomic_add(s.uacc[None], ti.cast(ti.round(m.area[a] * AREA_FIX), ti.i64))
+        ua = ti.cast(ti.round(m.area[a] * AREA_FIX), ti.i64)
+        if ti.static(serial):
+            s.uacc[None] = s.uacc[None] + ua
+        else:
+            ti.atomic_add(s.uacc[None], ua)
     bending_check(m, s, a)

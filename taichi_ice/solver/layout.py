@@ -77,6 +77,9 @@ MODE_TOWING, MODE_DYNAMIC = 0, 1
 # ---- state diagnostics (s.sd, reset per advance) -------------------------------------------
 MAX_PEN, MAX_CRUSH, MAX_SPD, MAX_HULL_PEN = 0, 1, 2, 3
 N_SD = 4
+#: ``s.sdi[SDI_OFF + q]``: the integration's maxima (MAX_SPD, MAX_CRUSH), kept apart from the
+#: narrow phase's (a cache line of their own); the report merges the two
+SDI_OFF = 32
 # ---- vessel control (s.ctrl) ---------------------------------------------------------------
 TAU_X, TAU_Y, TAU_N, TOW_X, TOW_Y, TOW_R = 0, 1, 2, 3, 4, 5
 N_CTRL = 8
@@ -124,6 +127,26 @@ UL_TWO, UL_QUIET = 1, 2
 MOVED_TAINT = 1 << 20
 #: contact units per block of the serial pass schedule (:func:`.contact.solve_all`)
 SCHED_BLOCK = 32
+#: ``s.front[it * FRONT_STRIDE]``: the next block of pass ``it`` in the pass schedule; one
+#: cache line per pass, because the pipelined step's two threads own different passes
+FRONT_STRIDE = 16
+# ---- the pipelined step's shared slots (s.duo, i32; :func:`.step.duo_step`) ----------------
+#: groups 32 slots (128 bytes) apart, so that what one thread writes often never shares a
+#: cache line with what the other writes. Thread 1 joining, the steps the first thread has
+#: started and their rebuild flag; what the walk has published (blocks ready, units listed,
+#: grid lines done, blocks done by the first thread's last pass); the steps the second
+#: thread has finished, the stop request and the pass split; each thread's waits; the
+#: second thread's unit counters (at ``DU_CNT + N_QUIET``, ``DU_CNT + N_IDLE``)
+DU_CLAIM, DU_STEP, DU_REB = 64, 65, 66
+DU_READY, DU_NU, DU_LINE, DU_FRONT = 96, 97, 98, 99
+DU_DONE, DU_STOP, DU_K = 128, 129, 130
+DU_WAIT_A = 160
+DU_WAIT_B = 192
+DU_CNT = 224
+#: set by the host (tests): ``DU_FIX = k + 1`` fixes the pass split at ``k``; ``DU_SOLO = 1``
+#: makes thread 0 do every step alone (the fallback when thread 1 does not join)
+DU_FIX, DU_SOLO = 256, 257
+N_DUO = 320
 # ---- body block (s.bk[b] vector, written by the prediction every step) --------------------
 #: predicted velocity (vx, vy, vz) and angular rate (wx, wy, wz) of a floe before the contact
 #: impulses: one vector per body, so the solve reads a body in one cache line instead of one
@@ -308,16 +331,23 @@ def body_eff_mass_rn(m: ti.template(), s: ti.template(), b, n, rn):
 
 
 @ti.func
-def add_fixed(s: ti.template(), buf, b, q, o: ti.template()):
+def add_fixed(s: ti.template(), buf, b, q, o: ti.template(), serial: ti.template()):
     """Add the int64 vector ``q`` = (x, y, yaw, z, roll, pitch) to body ``b``'s totals in
     buffer ``buf``: the real impulse slots (``o = 0``: PX_ .. LZ_, PZ_ .. LY_) or the pseudo
-    ones (``o = 3``: QX_ .. QZ_, QPZ_ .. QLY_)."""
-    ti.atomic_add(s.P[buf, b, PX_ + o], q[0])
-    ti.atomic_add(s.P[buf, b, PY_ + o], q[1])
-    ti.atomic_add(s.P[buf, b, LZ_ + o], q[2])
-    ti.atomic_add(s.P[buf, b, PZ_ + o], q[3])
-    ti.atomic_add(s.P[buf, b, LX_ + o], q[4])
-    ti.atomic_add(s.P[buf, b, LY_ + o], q[5])
+    ones (``o = 3``: QX_ .. QZ_, QPZ_ .. QLY_). ``serial``: no other thread adds to this
+    body meanwhile (the one-thread and the pipelined step), so plain adds do (a locked add
+    costs tens of cycles, and the pipelined step's loop is a parallel one, where Taichi
+    keeps every atomic); else atomics."""
+    if ti.static(serial):
+        for j, slot in ti.static(enumerate((PX_, PY_, LZ_, PZ_, LX_, LY_))):
+            s.P[buf, b, slot + o] = s.P[buf, b, slot + o] + q[j]
+    else:
+        ti.atomic_add(s.P[buf, b, PX_ + o], q[0])
+        ti.atomic_add(s.P[buf, b, PY_ + o], q[1])
+        ti.atomic_add(s.P[buf, b, LZ_ + o], q[2])
+        ti.atomic_add(s.P[buf, b, PZ_ + o], q[3])
+        ti.atomic_add(s.P[buf, b, LX_ + o], q[4])
+        ti.atomic_add(s.P[buf, b, LY_ + o], q[5])
 
 
 @ti.func
@@ -329,24 +359,26 @@ def fixed_twist(J, L, sign: ti.template()):
 
 
 @ti.func
-def add_impulse(s: ti.template(), buf, b, J, L, Jp, Lp, sign: ti.template()):
+def add_impulse(s: ti.template(), buf, b, J, L, Jp, Lp, sign: ti.template(),
+                serial: ti.template()):
     """Add ``sign`` times the impulse ``J`` with angular impulse ``L`` (about the body's
     centroid, or the vessel's reference point) and the pseudo impulse ``Jp``, ``Lp`` to the
-    fixed-point totals of body ``b`` (no-op for walls, b < 0)."""
+    fixed-point totals of body ``b`` (no-op for walls, b < 0; ``serial``: :func:`add_fixed`)."""
     if b >= 0:
-        add_fixed(s, buf, b, fixed_twist(J, L, sign), 0)
+        add_fixed(s, buf, b, fixed_twist(J, L, sign), 0, serial)
         if Jp[0] != 0.0 or Jp[1] != 0.0 or Jp[2] != 0.0:
-            add_fixed(s, buf, b, fixed_twist(Jp, Lp, sign), 3)
+            add_fixed(s, buf, b, fixed_twist(Jp, Lp, sign), 3, serial)
 
 
 @ti.func
-def add_warm_start(s: ti.template(), b, J, L, sign: ti.template()):
+def add_warm_start(s: ti.template(), b, J, L, sign: ti.template(), serial: ti.template()):
     """Add ``sign`` times the warm-start impulse ``J`` (angular ``L``) to both buffers of body
-    ``b``'s totals (rounded once; no pseudo part; no-op for walls, b < 0)."""
+    ``b``'s totals (rounded once; no pseudo part; no-op for walls, b < 0; ``serial``:
+    :func:`add_fixed`)."""
     if b >= 0:
         q = fixed_twist(J, L, sign)
         for buf in ti.static(range(2)):
-            add_fixed(s, buf, b, q, 0)
+            add_fixed(s, buf, b, q, 0, serial)
 
 
 @ti.func

@@ -382,7 +382,7 @@ def axis_separation(s: ti.template(), A, ca, B, cb, axis):
 # =============================================================================================
 @ti.func
 def write_contact(m: ti.template(), s: ti.template(), a, b, n, p, sep, length, npts, mus, mud,
-                  key, role, pm):
+                  key, role, pm, serial: ti.template()):
     """Store one contact point of floe ``a`` with body ``b`` (slot order is irrelevant).
 
     ``n`` is the 3-D unit normal from ``b`` to ``a``, ``p`` the 3-D point, ``sep`` the
@@ -469,7 +469,12 @@ def write_contact(m: ti.template(), s: ti.template(), a, b, n, p, sep, length, n
         s.ck[c] = key
         s.cf[c] = rec
         if role > 0:  # a single point, or the first of a manifold: a unit of the solve
-            u = ti.atomic_add(s.si[N_UNITS], 1)
+            u = 0
+            if ti.static(serial):
+                u = s.si[N_UNITS]
+                s.si[N_UNITS] = u + 1
+            else:
+                u = ti.atomic_add(s.si[N_UNITS], 1)
             s.ul[u] = ti.Vector([a, k, b, UL_TWO if role == 2 else 0])
         s.ci[c] = ti.Vector([wn, wt, wt2, 0.0, 0.0, 0.0, 0.0, 0.0])
         if wn != 0.0 or wt != 0.0 or wt2 != 0.0:
@@ -477,14 +482,24 @@ def write_contact(m: ti.template(), s: ti.template(), a, b, n, p, sep, length, n
             # (the two buffers start equal, what its quiet-unit skip needs; see .contact)
             Jn = wn * n
             Jt = wt * t1 + wt2 * t2
-            add_warm_start(s, a, Jn + Jt, ra.cross(Jn) + fa.cross(Jt), 1)
-            add_warm_start(s, b, Jn + Jt, rb.cross(Jn) + fb.cross(Jt), -1)
-        ti.atomic_add(s.ninc[a], 1)
-        if b >= 0:
-            ti.atomic_add(s.ninc[b], 1)
-        ti.atomic_max(s.sd[MAX_PEN], -sep)
-        if b == s.hull_index:
-            ti.atomic_max(s.sd[MAX_HULL_PEN], -sep)
+            add_warm_start(s, a, Jn + Jt, ra.cross(Jn) + fa.cross(Jt), 1, serial)
+            add_warm_start(s, b, Jn + Jt, rb.cross(Jn) + fb.cross(Jt), -1, serial)
+        if ti.static(serial):
+            # one thread lists the contacts (the one-thread and the pipelined step): plain
+            # updates (in the pipelined step's parallel loop Taichi would keep atomics)
+            s.ninc[a] = s.ninc[a] + 1
+            if b >= 0:
+                s.ninc[b] = s.ninc[b] + 1
+            s.sd[MAX_PEN] = ti.max(s.sd[MAX_PEN], -sep)
+            if b == s.hull_index:
+                s.sd[MAX_HULL_PEN] = ti.max(s.sd[MAX_HULL_PEN], -sep)
+        else:
+            ti.atomic_add(s.ninc[a], 1)
+            if b >= 0:
+                ti.atomic_add(s.ninc[b], 1)
+            ti.atomic_max(s.sd[MAX_PEN], -sep)
+            if b == s.hull_index:
+                ti.atomic_max(s.sd[MAX_HULL_PEN], -sep)
     else:
         ti.atomic_add(s.si[N_OVERFLOW], 1)
 
@@ -509,7 +524,7 @@ def floe_pair_point(m: ti.template(), s: ti.template(), a, b, n2, p, sep):
 
 @ti.func
 def floe_pair_manifold(m: ti.template(), s: ti.template(), a, b, cnt, n2, p1, s1, p2, s2,
-                       key1, key2):
+                       key1, key2, serial: ti.template()):
     """The 0-2 points of a floe-floe manifold, each kept if its 3-D gap is within the
     margin; patch friction at the midpoint of the kept points."""
     margin = m.prm[MARGIN]
@@ -546,11 +561,12 @@ def floe_pair_manifold(m: ti.template(), s: ti.template(), a, b, cnt, n2, p1, s1
                 key = key2
                 role = 0
             write_contact(m, s, a, b, n, q, g, length, npts, m.prm[MUS_II], m.prm[MUD_II],
-                          key, role, pm)
+                          key, role, pm, serial)
 
 
 @ti.func
-def wall_contacts(m: ti.template(), s: ti.template(), a, ca, n2, d0, margin, wl):
+def wall_contacts(m: ti.template(), s: ti.template(), a, ca, n2, d0, margin, wl,
+                  serial: ti.template()):
     """Floe ``a`` (projected world vertices) vs the vertical wall ``n . p >= d0`` (n into
     the tank): the two deepest vertices within the margin, at the floe's mid-plane."""
     s1 = BIG
@@ -595,7 +611,7 @@ def wall_contacts(m: ti.template(), s: ti.template(), a, ca, n2, d0, margin, wl)
                 key = -(wl * 64 + k2) - 10
                 role = 0
             write_contact(m, s, a, -1, n, q, sep, length, cnt, m.prm[MUS_IW], m.prm[MUD_IW],
-                          key, role, pm)
+                          key, role, pm, serial)
 
 
 @ti.func
@@ -616,7 +632,7 @@ def hull_distance(m: ti.template(), s: ti.template(), p):
 
 
 @ti.func
-def hull_contacts(m: ti.template(), s: ti.template(), a, ca):
+def hull_contacts(m: ti.template(), s: ti.template(), a, ca, serial: ti.template()):
     """Floe ``a`` against the 3-D hull: prism corners against the hull faces and bottom,
     sharp hull corners against the floe's faces (module docstring)."""
     margin = m.prm[MARGIN]
@@ -755,7 +771,7 @@ def hull_contacts(m: ti.template(), s: ti.template(), a, ca):
                             pc = ti.Vector([bc[0], bc[1], -D - 0.5 * sep])
             if hit == 1:
                 write_contact(m, s, a, H, n, pc, sep, 0.0, 1, mu_s, mu_d,
-                              ((H + 2) * 2048 + q) * 2, 1, pc)
+                              ((H + 2) * 2048 + q) * 2, 1, pc, serial)
 
 
 # =============================================================================================
@@ -924,7 +940,7 @@ def narrow_floe(m: ti.template(), s: ti.template(), a, serial: ti.template()):
                 s.ps[a, q] = ti.Vector([sax, s.dacc[a] + s.dacc[b],
                                         s.racc[a] + s.racc[b], ti.sqrt(dd)])
             k0 = ((b + 2) * 2048 + feat) * 2
-            floe_pair_manifold(m, s, a, b, cnt, n, p1, s1, p2, s2, k0, k0 + 1)
+            floe_pair_manifold(m, s, a, b, cnt, n, p1, s1, p2, s2, k0, k0 + 1, serial)
     # the streamed step defers the integration of a floe with a vessel contact to the end of
     # the step (the vessel's totals are final only then): hull contacts are written here only
     touch = 0
@@ -933,7 +949,7 @@ def narrow_floe(m: ti.template(), s: ti.template(), a, serial: ti.template()):
         rr = ra + m.prm[HULL_R] + margin + m.prm[THICK]
         if d.dot(d) < rr * rr:
             c0 = s.cn[a]
-            hull_contacts(m, s, a, ca)
+            hull_contacts(m, s, a, ca, serial)
             if s.cn[a] > c0:
                 touch = 1
     s.defer[a] = touch
@@ -955,6 +971,6 @@ def narrow_floe(m: ti.template(), s: ti.template(), a, serial: ti.template()):
             d0 = -W
             near = pa[1] - ra < -W + margin
         if near:
-            wall_contacts(m, s, a, ca, wn, d0, margin, wl)
+            wall_contacts(m, s, a, ca, wn, d0, margin, wl, serial)
     if ti.static(serial):
-        s.si[N_CTOP] += s.cn[a]  # the next floe's records follow these
+        s.si[N_CTOP] = s.si[N_CTOP] + s.cn[a]  # the next floe's records follow these

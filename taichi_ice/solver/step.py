@@ -35,6 +35,22 @@ from .contact import phase_solve, sched_begin, sched_limits, sched_mark, sched_r
 from .integrate import integrate_floe, phase_integrate
 from .layout import (
     CELL,
+    DU_CLAIM,
+    DU_CNT,
+    DU_DONE,
+    DU_FIX,
+    DU_FRONT,
+    DU_K,
+    DU_LINE,
+    DU_NU,
+    DU_READY,
+    DU_REB,
+    DU_SOLO,
+    DU_STEP,
+    DU_STOP,
+    DU_WAIT_A,
+    DU_WAIT_B,
+    FRONT_STRIDE,
     GRID_COLS,
     GRID_X0,
     GRID_Y0,
@@ -45,6 +61,7 @@ from .layout import (
     HULL_R,
     KE_FIX,
     MARGIN,
+    MODE,
     N_CRUSH,
     N_FLAG,
     N_HACC,
@@ -53,6 +70,7 @@ from .layout import (
     N_LATE,
     N_LIVE,
     N_OVERFLOW,
+    N_PAR,
     N_QUIET,
     N_REBUILD,
     N_SD,
@@ -69,6 +87,7 @@ from .layout import (
     R_X,
     R_Y,
     SCHED_BLOCK,
+    SDI_OFF,
     SKIN,
     TAU_N,
     TAU_X,
@@ -249,7 +268,7 @@ def step_streamed(m: ti.template(), s: ti.template(), iters):
         if nb > nready:
             hi = sched_limits(s, nready, nb, hi)
             nready = nb
-        sched_run(m, s, iters, nready)
+        sched_run(m, s, 0, iters, nready, s.si[N_UNITS], 0, -1, 0)
         # integrate the lines that are done; after the last line, "line" nl: the floes that
         # waited, in index order (one call site: every inlined copy costs compile time)
         while nint <= nl and (nint + 2 <= L or L + 1 == nl):
@@ -257,7 +276,7 @@ def step_streamed(m: ti.template(), s: ti.template(), iters):
             j0 = 0
             j1 = nlive
             if nint < nl:
-                if s.front[last] * B < s.line_units[ti.min(nint + 2, nl - 1)]:
+                if s.front[last * FRONT_STRIDE] * B < s.line_units[ti.min(nint + 2, nl - 1)]:
                     break
                 j0, j1 = line_span(s, nint, nl, nlive)
             else:
@@ -267,12 +286,298 @@ def step_streamed(m: ti.template(), s: ti.template(), iters):
                 if walk == 1:
                     a = s.sorted_id[i]
                 if s.defer[a] == 1 - walk:
-                    integrate_floe(m, s, a, buf)
+                    integrate_floe(m, s, a, buf, s.si[N_PAR], s.si[MODE], True)
             nint += 1
     if rebuild >= 1:
         for c in range(m.ncells_f[None]):
             s.cell_count[c] = 0
     phase_vessel(m, s, buf)
+
+
+#: items per thread in :func:`k_advance_duo`'s loop. Taichi's CPU backend hands a range-for
+#: to its threads in tasks of 512 items (measured: a loop of 512 items ran as one task, one
+#: of 1 024 as two), so the two roles, at items 0 and DUO_GRAIN, fall in different tasks
+DUO_GRAIN = 4096
+#: waits (:func:`backoff`, some 100 ns each) thread 0 gives thread 1 to join a launch before
+#: it does the launch's steps alone (a thread pool of one thread, or a thread that never
+#: starts): about 20 ms
+DUO_JOIN_SPINS = 200000
+
+
+@ti.func
+def aread(s: ti.template(), q):
+    """``s.duo[q]`` read with an atomic (sequentially consistent: what the other thread
+    wrote before publishing the value is visible after it, and the read cannot be hoisted
+    out of a wait loop)."""
+    return ti.atomic_add(s.duo[q], 0)
+
+
+@ti.func
+def backoff(seed):
+    """Wait some 100 ns (a chain of 32 dependent multiply-adds, seeded at run time so that
+    it cannot be folded away) between two looks at the other thread's progress, so that a
+    waiting thread does not take the shared cache line away from the working one every few
+    cycles. Returns 1."""
+    x = ti.cast(seed & 7, float)
+    for _ in range(32):
+        x = x * 0.5 + 1.0
+    return 1 + ti.cast(x > 3.0, ti.i32)  # x tends to 2: always 1
+
+
+@ti.func
+def duo_step(m: ti.template(), s: ti.template(), tid, solo, iters, step, stop_on_flag):
+    """Step ``step`` of a launch of :func:`k_advance_duo` on thread ``tid``: the streamed step
+    (:func:`step_streamed`) split between two threads as a pipeline; with ``solo`` thread
+    0 does it all, in the serial step's order. Returns 1 when the launch is to stop.
+
+    Thread 0 (the *lead*) does the step's start (cell counts, scans, the vessel's
+    prediction), the walk over the grid lines (prediction, narrow phase, the pass
+    schedule's limits) and Jacobi passes ``0 .. k - 1``; thread 1 (the *tail*) passes ``k
+    .. iters - 1``, the integration of the lines and of the floes that waited, and the
+    vessel. They share only what the walk publishes in ``s.duo`` (blocks ready, units
+    listed, lines done, the blocks done by pass ``k - 1``), with atomics, which order every
+    write before them; the tail also finishes the step, and thread 0 starts the next one
+    when the tail is done (``DU_DONE``). Pass ``it`` of a block goes only after pass ``it -
+    1`` has done every block sharing a body with it (:func:`.contact.sched_run`), so the two
+    threads never work on a body at the same time, and each unit sees the inputs of the
+    pass-by-pass order: the result is that of :func:`step_streamed` bit for bit, whatever
+    ``k`` and the timing. ``k`` moves by one after each step towards the split at which
+    neither thread waits for the other (the waits of the last step; ``DU_K``)."""
+    lead = tid == 0
+    tail = tid == 1 or solo == 1
+    stop = 0
+    if lead:
+        wa = 0
+        if solo == 0:
+            while aread(s, DU_DONE) < step:
+                wa += backoff(wa)
+        s.duo[DU_WAIT_A] = wa
+        if aread(s, DU_STOP) != 0:
+            stop = 1
+    else:
+        wt = 0
+        while aread(s, DU_STEP) <= step:
+            wt += backoff(wt)
+    if stop == 0:
+        k = iters
+        fix = s.duo[DU_FIX]
+        if solo == 0:
+            if fix > 0:
+                s.duo[DU_K] = fix - 1  # both threads write the same value
+            k = ti.max(0, ti.min(s.duo[DU_K], iters - 1))
+        p0 = 0
+        p1 = k
+        if tail:
+            p1 = iters
+            if not lead:
+                p0 = k
+        nl, _ll = grid_lines(m)
+        nlive = s.si[N_LIVE]
+        mode = s.si[MODE]
+        H = s.hull_index
+        B = SCHED_BLOCK
+        buf = (iters + 1) % 2
+        last = iters - 1
+        rebuild = 0
+        par = 0
+        hull_last = -1
+        if lead:
+            rebuild = s.si[N_REBUILD]
+            if rebuild >= 1:
+                for a in range(nlive):
+                    count_floe(m, s, a)
+            phase_row_scan(m, s, True)
+            phase_global_scan_and_vessel_predict(m, s)
+            phase_scatter(m, s, True)
+            sched_begin(s, iters)
+            hull_last = hull_last_line(m, s)
+            s.duo[DU_READY] = 0
+            s.duo[DU_NU] = 0
+            s.duo[DU_LINE] = 0
+            s.duo[DU_FRONT] = 0
+            s.duo[DU_REB] = rebuild
+            ti.atomic_add(s.duo[DU_STEP], 1)  # the step has started: publishes all of it
+        else:
+            rebuild = s.duo[DU_REB]
+        par = s.si[N_PAR]  # set by phase_global_scan_and_vessel_predict above
+        marked = 0
+        nready = 0
+        hi = 0
+        hull_blk = 1 << 30
+        nint = 0
+        npred = 0
+        nln = 0  # lines walked
+        wb = 0  # this thread's waits in the step (backoffs)
+        wf = 0  # the tail's waits before its first block
+        fin = 0
+        while fin == 0:
+            prog = 0
+            if lead and nln < nl:
+                L = nln
+                while npred < nl and npred <= L + 1:
+                    k0, k1 = line_span(s, npred, nl, nlive)
+                    for i in range(k0, k1):
+                        predict_floe(m, s, s.sorted_id[i])
+                    npred += 1
+                i0, i1 = line_span(s, L, nl, nlive)
+                for i in range(i0, i1):
+                    narrow_floe(m, s, s.sorted_id[i], True)
+                nu = s.si[N_UNITS]
+                s.line_units[L] = nu
+                for u in range(marked, nu):
+                    if s.ul[u][UL_B] == H:
+                        hull_blk = ti.min(hull_blk, u // B)
+                        if L > hull_last:
+                            ti.atomic_add(s.si[N_LATE], 1)
+                sched_mark(s, marked, nu)
+                marked = nu
+                nb = (nu + B - 1) // B
+                if L + 1 < nl:
+                    nb = 0
+                    if L >= 2:
+                        nb = s.line_units[L - 2] // B
+                    if L < hull_last:
+                        nb = ti.min(nb, hull_blk)
+                if nb > nready:
+                    hi = sched_limits(s, nready, nb, hi)
+                    nready = nb
+                nln += 1
+                if solo == 0:
+                    # in this order: the tail reads them in the reverse one
+                    ti.atomic_max(s.duo[DU_NU], nu)
+                    ti.atomic_max(s.duo[DU_LINE], nln)
+                    ti.atomic_max(s.duo[DU_READY], nready)
+                prog = 1
+            rdy = nready
+            lines = nln
+            nuv = 0
+            ext = 0
+            pub = -1
+            cq = 0
+            if lead:
+                nuv = s.si[N_UNITS]
+                if solo == 0:
+                    pub = DU_FRONT
+            else:
+                rdy = aread(s, DU_READY)
+                lines = aread(s, DU_LINE)
+                nuv = aread(s, DU_NU)
+                ext = aread(s, DU_FRONT)
+                cq = DU_CNT
+            if p1 > p0:
+                if sched_run(m, s, p0, p1, rdy, nuv, ext, pub, cq) > 0:
+                    prog = 1
+            if tail:
+                # integrate the lines that are done (as in step_streamed); after the last
+                # line, "line" nl: the floes that waited, in index order
+                while nint <= nl:
+                    walk = 1
+                    j0 = 0
+                    j1 = nlive
+                    if nint < nl:
+                        if nint + 3 > lines and lines < nl:
+                            break
+                        if s.front[last * FRONT_STRIDE] * B < s.line_units[
+                                ti.min(nint + 2, nl - 1)]:
+                            break
+                        j0, j1 = line_span(s, nint, nl, nlive)
+                    else:
+                        if lines < nl or s.front[last * FRONT_STRIDE] * B < nuv:
+                            break
+                        walk = 0
+                    for i in range(j0, j1):
+                        a = i
+                        if walk == 1:
+                            a = s.sorted_id[i]
+                        if s.defer[a] == 1 - walk:
+                            integrate_floe(m, s, a, buf, par, mode, True)
+                    nint += 1
+                    prog = 1
+                if nint > nl:
+                    fin = 1
+            elif nln == nl:
+                if p1 == 0 or s.front[(p1 - 1) * FRONT_STRIDE] * B >= nuv:
+                    fin = 1
+            if fin == 0 and prog == 0:
+                wb += backoff(wb)
+                if not lead and p1 > p0 and s.front[p0 * FRONT_STRIDE] == 0:
+                    wf += 1
+        if not lead:
+            s.duo[DU_WAIT_B] = wb
+            s.duo[DU_WAIT_B + 1] = wf
+        if tail:
+            if rebuild >= 1:
+                for c in range(m.ncells_f[None]):
+                    s.cell_count[c] = 0
+            phase_vessel(m, s, buf)
+            if solo == 0:
+                for q in ti.static((N_QUIET, N_IDLE)):
+                    s.si[q] += s.duo[DU_CNT + q]
+                    s.duo[DU_CNT + q] = 0
+                # the next step's split: a pass more for the thread that waited less
+                wa = aread(s, DU_WAIT_A)
+                if fix > 0:
+                    pass
+                elif wb > 2 * wa + 8 and k > 0:
+                    s.duo[DU_K] = k - 1
+                elif wa > 2 * wb + 8 and k < iters - 1:
+                    s.duo[DU_K] = k + 1
+            if stop_on_flag != 0 and s.si[N_FLAG] > 0:
+                stop = 1
+                ti.atomic_add(s.duo[DU_STOP], 1)
+            ti.atomic_add(s.duo[DU_DONE], 1)  # after everything the step wrote
+    return stop
+
+
+@ti.func
+def duo_worker(m: ti.template(), s: ti.template(), tid, nsteps, iters, stop_on_flag):
+    """Thread ``tid``'s part of :func:`k_advance_duo`: join (thread 1 claims ``DU_CLAIM``;
+    thread 0 waits for that at most :data:`DUO_JOIN_SPINS` and else claims it itself and
+    runs alone), then the steps (:func:`duo_step`). ``DU_SOLO`` set: thread 0 alone at
+    once."""
+    solo = 0
+    live = 1
+    if s.duo[DU_SOLO] != 0:
+        solo = 1
+        if tid == 1:
+            live = 0
+    elif tid == 1:
+        if ti.atomic_add(s.duo[DU_CLAIM], 1) != 0:
+            live = 0  # thread 0 has gone on alone
+    else:
+        sp = 0
+        while aread(s, DU_CLAIM) == 0 and sp < DUO_JOIN_SPINS:
+            sp += backoff(sp)
+        if ti.atomic_add(s.duo[DU_CLAIM], 1) == 0:
+            solo = 1
+    if live == 1:
+        st = 0
+        for step in range(nsteps):
+            if st == 0:
+                st = duo_step(m, s, tid, solo, iters, step, stop_on_flag)
+
+
+@ti.kernel
+def k_advance_duo(m: ti.template(), s: ti.template(), nsteps: ti.i32, iters: ti.i32,
+                  stop_on_flag: ti.i32) -> ti.i32:
+    """:func:`k_advance_serial` on two threads (``solver.cpu_pipeline``): up to ``nsteps``
+    whole steps in one launch, each split between two threads as a pipeline
+    (:func:`duo_step`), with the same result bit for bit. Returns ``2 * steps_done +
+    flagged``. Needs Taichi's thread pool to have at least two threads (else thread 0 runs
+    the launch alone, after waiting about 20 ms for the other)."""
+    ti.loop_config(serialize=True)
+    for _ in range(1):
+        s.duo[DU_CLAIM] = 0
+        s.duo[DU_STEP] = 0
+        s.duo[DU_DONE] = 0
+        s.duo[DU_STOP] = 0
+    for i in range(2 * DUO_GRAIN):
+        if i % DUO_GRAIN == 0:
+            duo_worker(m, s, i // DUO_GRAIN, nsteps, iters, stop_on_flag)
+    flagged = 0
+    if s.si[N_FLAG] > 0:
+        flagged = 1
+    return 2 * s.duo[DU_DONE] + flagged
 
 
 @ti.kernel
@@ -332,6 +637,7 @@ def k_begin_period(s: ti.template(), tau_x: float, tau_y: float, tau_n: float, t
             s.hacc[q] = 0.0
         for q in range(N_SD):
             s.sd[q] = 0.0
+            s.sdi[SDI_OFF + q] = 0.0
         s.si[N_CRUSH] = 0
         s.si[N_OVERFLOW] = 0
         s.si[N_QUIET] = 0
@@ -367,7 +673,7 @@ def k_report(m: ti.template(), s: ti.template(), serial: ti.template(),
         for q in range(N_SI):
             out[R_SI + q] = ti.cast(s.si[q], ti.f64)
         for q in range(N_SD):
-            out[R_SD + q] = ti.cast(s.sd[q], ti.f64)
+            out[R_SD + q] = ti.cast(ti.max(s.sd[q], s.sdi[SDI_OFF + q]), ti.f64)
         H = s.hull_index
         out[R_X] = ti.cast(s.x[H][0], ti.f64)
         out[R_Y] = ti.cast(s.x[H][1], ti.f64)

@@ -269,6 +269,27 @@ def test_engine_rejects_negative_workers(tmp_path):
         Engine(tmp_path, workers=-1)
 
 
+def _cpu_threads_variable():
+    import os
+
+    return os.environ.get("ICETANK_CPU_THREADS")
+
+
+def test_local_workers_share_the_cores(tmp_path):
+    """Each worker of the engine's own LocalCluster gets its share of the cores for Taichi
+    (``ICETANK_CPU_THREADS = cores // workers``, at least 1): two workers on two cores run one
+    thread each, so the pipelined step (two spinning threads) never runs four threads on two
+    cores."""
+    import os
+
+    eng = Engine(tmp_path, workers=2)
+    try:
+        got = eng.client().run(_cpu_threads_variable)
+    finally:
+        eng.close()
+    assert sorted(got.values()) == [str(max(1, (os.cpu_count() or 1) // 2))] * 2
+
+
 @pytest.mark.slow
 def test_ctrl_c_on_a_local_cluster_cancels_cleanly(tmp_path):
     """SIGINT to the whole process group (what Ctrl-C in a terminal sends) once the first case

@@ -27,6 +27,7 @@ from .conftest import hand_field, square
     (lambda: VesselParams(mass=(1.0, -2.0, 3.0)), "vessel.mass[1]"),
     (lambda: SolverParams(dt=0.5), "solver.dt"),
     (lambda: SolverParams(iterations=2.5), "solver.iterations"),
+    (lambda: SolverParams(cpu_pipeline="yes"), "solver.cpu_pipeline"),
 ])
 def test_bad_parameters_name_the_field(make, name):
     with pytest.raises(ValueError, match=name.replace("[", r"\[").replace("]", r"\]")):
@@ -53,6 +54,22 @@ def test_bad_floe_polygons_name_the_floe(poly, nv, pattern):
     f.n_vertices[1] = nv
     with pytest.raises(ValueError, match=pattern):
         IceTank(f, None, tank=TankParams(10.0, 5.0))
+
+
+@pytest.mark.parametrize("value", ["two", "0", "-3"])
+def test_bad_cpu_threads_variable_names_it(value):
+    """``ICETANK_CPU_THREADS`` (the thread pool's size, which a Dask sweep sets for its
+    workers) must be an integer >= 1; anything else is refused before Taichi starts, naming
+    the variable. A fresh process: this one's Taichi is already initialised."""
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, ICETANK_CPU_THREADS=value)
+    r = subprocess.run([sys.executable, "-c", "import taichi_ice; taichi_ice.init('cpu')"],
+                       env=env, capture_output=True, text=True, timeout=120)
+    assert r.returncode != 0
+    assert f"ICETANK_CPU_THREADS={value!r}: must be an integer >= 1" in r.stderr
 
 
 def test_reinit_with_other_config_is_refused():

@@ -84,7 +84,7 @@ def test_grid_equals_brute_force(seed, serial):
 
 
 def _tow_run(cpu_parallel=False, flexural_strength=None, with_stats=False, skip_still=True,
-             mode="towing", tolerance=0.0):
+             mode="towing", tolerance=0.0, pipeline=False, split=None, solo=False):
     from taichi_ice.bench import remove_overlapping_floes
     from taichi_ice.hull import drillship_hull
 
@@ -96,9 +96,14 @@ def _tow_run(cpu_parallel=False, flexural_strength=None, with_stats=False, skip_
     ice = IceParams() if flexural_strength is None else \
         IceParams(flexural_strength=flexural_strength)
     tank = IceTank(f, hull, tank=TankParams(14.0, 5.0), ice=ice,
-                   solver=SolverParams(cpu_parallel=cpu_parallel, tolerance=tolerance))
+                   solver=SolverParams(cpu_parallel=cpu_parallel, tolerance=tolerance,
+                                       cpu_pipeline=pipeline))
     if not skip_still:
         tank.m.gi[K.SKIP_STILL] = 0
+    if split is not None:
+        tank.s.duo[K.DU_FIX] = split + 1
+    if solo:
+        tank.s.duo[K.DU_SOLO] = 1
     tank.reset_vessel(eta, [0.3, 0.0, 0.0], mode=mode)
     # dp: a surge force and a yaw moment, so the ice's impulses on the vessel feed
     # back into its velocity within the step (the vessel is then a body of the solve)
@@ -106,9 +111,11 @@ def _tow_run(cpu_parallel=False, flexural_strength=None, with_stats=False, skip_
     res = [tank.advance(0.5, tau_b=tau) for _ in range(4)]
     loads = [r.tau_ice_b for r in res]
     snap = tank.snapshot()
+    si = tank.s.si.to_numpy()
     stats = dict(execution=tank.execution, steps=tank.step_count,
                  splits=sum(r.splits for r in res), n_floes=tank.n_floes,
-                 late=int(tank.s.si.to_numpy()[K.N_LATE]))
+                 late=int(si[K.N_LATE]), quiet=int(si[K.N_QUIET]), idle=int(si[K.N_IDLE]),
+                 split=int(tank.s.duo[K.DU_K]))
     tank.close()
     if with_stats:
         return snap, np.array(loads), stats
@@ -143,6 +150,43 @@ def test_serial_path_equals_threaded_path(flexural_strength, mode, tolerance):
     if flexural_strength is not None:
         assert st1["splits"] > 0
     assert (st1["splits"], st1["n_floes"]) == (st2["splits"], st2["n_floes"])
+    for k in ("position_t", "angle", "velocity_t", "omega", "heave", "roll", "pitch"):
+        assert np.array_equal(s1[k], s2[k]), k
+    assert np.array_equal(l1, l2)
+
+
+@pytest.mark.parametrize("flexural_strength,mode,split,solo",
+                         [(None, "dp", None, False), (None, "dp", 0, False),
+                          (None, "dp", 9, False), (3.0e2, "towing", 4, False),
+                          (None, "towing", None, True)],
+                         ids=["dp-adaptive", "dp-split-0", "dp-split-9", "breaking-split-4",
+                              "solo"])
+def test_pipelined_path_equals_serial_path(flexural_strength, mode, split, solo):
+    """The pipelined step (``solver.cpu_pipeline``: the streamed step on two threads, thread
+    0 walking the grid and running passes ``0 .. k - 1``, thread 1 passes ``k .. 9``, the
+    integration and the vessel) gives the one-thread step's result bit for bit: poses,
+    velocities, hull loads, splits, and the quiet and open unit counts (thread 1 counts
+    apart and adds its counts at the end of a step). For every pass split: the adaptive
+    one (it moves while the run goes), none for thread 0 (``k = 0``), all but the last
+    pass (``k = 9``), and thread 0 alone (the fallback when the second thread does not
+    join). With floes breaking, a launch stops after a flagging step on both threads."""
+    import taichi_ice
+
+    if taichi_ice.runtime.cpu_threads() < 2:
+        pytest.skip("the pipelined step needs two threads in Taichi's pool")
+    s1, l1, st1 = _tow_run(False, flexural_strength, with_stats=True, mode=mode)
+    s2, l2, st2 = _tow_run(False, flexural_strength, with_stats=True, mode=mode,
+                           pipeline=True, split=split, solo=solo)
+    assert (st1["execution"], st2["execution"]) == ("cpu-serial", "cpu-pipelined")
+    assert st1["steps"] == st2["steps"] == 200
+    assert np.abs(l1).max() > 0.0
+    if flexural_strength is not None:
+        assert st1["splits"] > 0
+    if split is not None:
+        assert st2["split"] == split
+    for k in ("splits", "n_floes", "late", "quiet", "idle"):
+        assert st1[k] == st2[k], k
+    assert st1["quiet"] > 0
     for k in ("position_t", "angle", "velocity_t", "omega", "heave", "roll", "pitch"):
         assert np.array_equal(s1[k], s2[k]), k
     assert np.array_equal(l1, l2)
