@@ -256,10 +256,10 @@ class Solver:
         "large fields where every floe moves; the results are bit-identical)")
     cpu_pipeline: bool = spec(
         False, doc="CPU only: the one-thread step split between two threads as a pipeline "
-        "(one walks the grid and runs the first contact passes, the other the last passes "
-        "and the integration); bit-identical results, 1.2-1.3 times faster on the 2-core "
-        "reference machine; needs two free cores (ICETANK_CPU_THREADS or taichi_ice.init's "
-        "cpu_threads >= 2), else the one-thread step runs")
+        "(one walks the grid, the other integrates, both solve the contact passes); "
+        "bit-identical results, about 1.3-1.5 times faster on the 2-core reference machine; "
+        "needs two free cores (ICETANK_CPU_THREADS or taichi_ice.init's cpu_threads >= 2), "
+        "else the one-thread step runs")
     vertical: bool = spec(
         True, doc="floes move in heave, roll and pitch with hydrostatics (false: locked to the "
         "plane, the planar solver, for comparisons)")

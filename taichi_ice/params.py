@@ -227,8 +227,8 @@ class SolverParams:
         faster threaded). Results are bit-identical either way. Ignored on the GPU (always
         parallel).
     cpu_pipeline : bool; on the CPU, split the one-thread step between two threads as a
-        pipeline (:func:`taichi_ice.kernels.k_advance_duo`: one thread walks the grid and
-        runs the first Jacobi passes, the other the last passes and the integration).
+        pipeline (:func:`taichi_ice.kernels.k_advance_duo`: one thread walks the grid, the
+        other integrates, and both solve the Jacobi passes' blocks as they become ready).
         Bit-identical results. Needs Taichi's thread pool to have two threads or more
         (``taichi_ice.init(cpu_threads=...)``); with one, the one-thread step runs.
         Ignored with ``cpu_parallel`` and on the GPU

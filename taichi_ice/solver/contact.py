@@ -522,6 +522,44 @@ def sched_run(m: ti.template(), s: ti.template(), p0, p1, nready, nu, ext, pub, 
 
 
 @ti.func
+def sched_shared(m: ti.template(), s: ti.template(), p1, nready, nu, cq):
+    """:func:`sched_run` for the pipelined step with the passes shared by both threads:
+    passes ``0 .. p1 - 1`` take turns, one block each while allowed, but a pass's block is
+    solved by whichever thread first takes the pass's lock (``s.front[it * FRONT_STRIDE +
+    1]``, an atomic or); under it the thread checks the pass's front and the previous
+    pass's again, solves the block and publishes the new front (an atomic add, after the
+    block's results), then releases the lock. One pass is never solved by two threads at
+    once, and a pass's block goes only once the previous pass has solved every block that
+    shares a body with it, so two blocks solved at the same time never share a body (as in
+    :func:`sched_run`). Returns the number of blocks solved."""
+    go = 1
+    done = 0
+    while go == 1:
+        go = 0
+        for it in range(p1):
+            q = it * FRONT_STRIDE
+            f = s.front[q]  # a hint; checked again under the lock
+            ok = f < nready
+            if ok and it > 0:
+                ok = s.front[q - FRONT_STRIDE] > s.blk_hi[f]
+            if ok:
+                if ti.atomic_or(s.front[q + 1], 1) == 0:
+                    f = ti.atomic_add(s.front[q], 0)
+                    ok = f < nready
+                    if ok and it > 0:
+                        ok = ti.atomic_add(s.front[q - FRONT_STRIDE], 0) > s.blk_hi[f]
+                    if ok:
+                        first, rd, wr, skip_on = pass_setup(m, it)
+                        for u in range(f * SCHED_BLOCK, ti.min(nu, (f + 1) * SCHED_BLOCK)):
+                            solve_listed(m, s, u, it, first, rd, wr, skip_on, cq, True)
+                        ti.atomic_add(s.front[q], 1)
+                        go = 1
+                        done += 1
+                    ti.atomic_and(s.front[q + 1], 0)
+    return done
+
+
+@ti.func
 def phase_solve(m: ti.template(), s: ti.template(), it0, chunk: ti.template(),
                 serial: ti.template()):
     """Jacobi passes ``it0 .. it0 + chunk - 1`` (one parallel task each)."""

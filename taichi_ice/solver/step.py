@@ -31,7 +31,15 @@ from .broadphase import (
     phase_scatter,
     predict_floe,
 )
-from .contact import phase_solve, sched_begin, sched_limits, sched_mark, sched_run, solve_all
+from .contact import (
+    phase_solve,
+    sched_begin,
+    sched_limits,
+    sched_mark,
+    sched_run,
+    sched_shared,
+    solve_all,
+)
 from .integrate import integrate_floe, phase_integrate
 from .layout import (
     CELL,
@@ -331,18 +339,24 @@ def duo_step(m: ti.template(), s: ti.template(), tid, solo, iters, step, stop_on
     0 does it all, in the serial step's order. Returns 1 when the launch is to stop.
 
     Thread 0 (the *lead*) does the step's start (cell counts, scans, the vessel's
-    prediction), the walk over the grid lines (prediction, narrow phase, the pass
-    schedule's limits) and Jacobi passes ``0 .. k - 1``; thread 1 (the *tail*) passes ``k
-    .. iters - 1``, the integration of the lines and of the floes that waited, and the
-    vessel. They share only what the walk publishes in ``s.duo`` (blocks ready, units
-    listed, lines done, the blocks done by pass ``k - 1``), with atomics, which order every
-    write before them; the tail also finishes the step, and thread 0 starts the next one
-    when the tail is done (``DU_DONE``). Pass ``it`` of a block goes only after pass ``it -
-    1`` has done every block sharing a body with it (:func:`.contact.sched_run`), so the two
-    threads never work on a body at the same time, and each unit sees the inputs of the
-    pass-by-pass order: the result is that of :func:`step_streamed` bit for bit, whatever
-    ``k`` and the timing. ``k`` moves by one after each step towards the split at which
-    neither thread waits for the other (the waits of the last step; ``DU_K``)."""
+    prediction) and the walk over the grid lines (prediction, narrow phase, the pass
+    schedule's limits); between two lines it solves blocks of the first ``k`` Jacobi
+    passes, and after the walk blocks of any pass. Thread 1 (the *tail*) solves blocks of
+    any pass from the start, integrates the lines that are done and the floes that waited,
+    and does the vessel. A pass's next block goes to whichever thread takes the pass's lock
+    first (:func:`.contact.sched_shared`), so both threads drain the passes' trailing window
+    together. They share what the walk publishes in ``s.duo`` (blocks ready, units listed,
+    lines done) and the passes' fronts, with atomics, which order every write before them;
+    the tail finishes the step, and thread 0 starts the next one when the tail is done
+    (``DU_DONE``). Pass ``it`` of a block goes only after pass ``it - 1`` has done every
+    block sharing a body with it, and one pass is never solved by two threads at once, so
+    two blocks solved at the same time never share a body, and each unit sees the inputs
+    of the pass-by-pass order: the result is that of :func:`step_streamed` bit for bit,
+    whatever ``k`` and the timing. ``k`` moves by one after each step towards the split at
+    which neither thread waits for the other (the waits of the last step; ``DU_K``;
+    ``DU_WAIT_A``, ``DU_WAIT_B``, ``DU_WAIT_B + 1``: the lead's waits for the tail at the
+    step's start, the tail's waits, and those before its first block). With ``solo`` the
+    lead runs :func:`.contact.sched_run`, the one-thread schedule."""
     lead = tid == 0
     tail = tid == 1 or solo == 1
     stop = 0
@@ -464,9 +478,16 @@ def duo_step(m: ti.template(), s: ti.template(), tid, solo, iters, step, stop_on
                 nuv = aread(s, DU_NU)
                 ext = aread(s, DU_FRONT)
                 cq = DU_CNT
-            if p1 > p0:
+            if solo == 1:
                 if sched_run(m, s, p0, p1, rdy, nuv, ext, pub, cq) > 0:
                     prog = 1
+            else:
+                pk = iters
+                if lead and nln < nl:
+                    pk = k  # while walking, thread 0 takes only the first k passes
+                if pk > 0:
+                    if sched_shared(m, s, pk, rdy, nuv, cq) > 0:
+                        prog = 1
             if tail:
                 # integrate the lines that are done (as in step_streamed); after the last
                 # line, "line" nl: the floes that waited, in index order
@@ -474,15 +495,17 @@ def duo_step(m: ti.template(), s: ti.template(), tid, solo, iters, step, stop_on
                     walk = 1
                     j0 = 0
                     j1 = nlive
+                    fl = s.front[last * FRONT_STRIDE]
+                    if solo == 0:
+                        fl = ti.atomic_add(s.front[last * FRONT_STRIDE], 0)
                     if nint < nl:
                         if nint + 3 > lines and lines < nl:
                             break
-                        if s.front[last * FRONT_STRIDE] * B < s.line_units[
-                                ti.min(nint + 2, nl - 1)]:
+                        if fl * B < s.line_units[ti.min(nint + 2, nl - 1)]:
                             break
                         j0, j1 = line_span(s, nint, nl, nlive)
                     else:
-                        if lines < nl or s.front[last * FRONT_STRIDE] * B < nuv:
+                        if lines < nl or fl * B < nuv:
                             break
                         walk = 0
                     for i in range(j0, j1):
@@ -496,7 +519,7 @@ def duo_step(m: ti.template(), s: ti.template(), tid, solo, iters, step, stop_on
                 if nint > nl:
                     fin = 1
             elif nln == nl:
-                if p1 == 0 or s.front[(p1 - 1) * FRONT_STRIDE] * B >= nuv:
+                if ti.atomic_add(s.front[last * FRONT_STRIDE], 0) * B >= nuv:
                     fin = 1
             if fin == 0 and prog == 0:
                 wb += backoff(wb)

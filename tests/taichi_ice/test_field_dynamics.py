@@ -163,12 +163,13 @@ def test_serial_path_equals_threaded_path(flexural_strength, mode, tolerance):
                               "solo"])
 def test_pipelined_path_equals_serial_path(flexural_strength, mode, split, solo):
     """The pipelined step (``solver.cpu_pipeline``: the streamed step on two threads, thread
-    0 walking the grid and running passes ``0 .. k - 1``, thread 1 passes ``k .. 9``, the
-    integration and the vessel) gives the one-thread step's result bit for bit: poses,
-    velocities, hull loads, splits, and the quiet and open unit counts (thread 1 counts
-    apart and adds its counts at the end of a step). For every pass split: the adaptive
-    one (it moves while the run goes), none for thread 0 (``k = 0``), all but the last
-    pass (``k = 9``), and thread 0 alone (the fallback when the second thread does not
+    0 walking the grid and solving blocks of the first ``k`` Jacobi passes between lines,
+    thread 1 solving blocks of any pass, the integration and the vessel; a pass's block to
+    whichever thread takes the pass's lock) gives the one-thread step's result bit for bit:
+    poses, velocities, hull loads, splits, and the quiet and open unit counts (each thread
+    counts apart; thread 1 adds its counts at the end of a step). For the adaptive ``k`` (it
+    moves while the run goes), no pass for thread 0 while it walks (``k = 0``), all but the
+    last (``k = 9``), and thread 0 alone (the fallback when the second thread does not
     join). With floes breaking, a launch stops after a flagging step on both threads."""
     import taichi_ice
 
