@@ -7,6 +7,8 @@ from .solver.hydro import drag_update, hydrostatic_load, vertical_update  # noqa
 from .solver.layout import *  # noqa: F401,F403
 from .solver.step import (  # noqa: F401
     DUO_GRAIN,
+    SHARE_BATCH,
+    SHARE_ORDER,
     SOLVE_CHUNK,
     k_advance_duo,
     k_advance_serial,

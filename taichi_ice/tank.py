@@ -429,6 +429,7 @@ class IceTank:
         s.si.from_numpy(np.zeros(K.N_SI, dtype=np.int32))
         # (the fields may come from the pool: clear what the still-floe skips rely on)
         s.P.fill(0)
+        s.duo.fill(0)  # the pipelined step's slots, host knobs (DU_FIX, DU_SOLO) included
         s.ninc.fill(0)
         s.still.fill(0)
         s.dacc.fill(0.0)
@@ -718,12 +719,19 @@ class IceTank:
             ph["solve"] += t3 - t2
             ph["integrate"] += t4 - t3
         elif self.execution == "cpu-pipelined":
-            K.k_advance_duo(self.m, self.s, 1, it, 0)
+            K.k_advance_duo(self.m, self.s, 1, it, 0, *self._share())
         elif serial:
             K.k_advance_serial(self.m, self.s, 1, it, 0)
         else:
             K.k_step(self.m, self.s, it)
         self._after_steps(1)
+
+    @staticmethod
+    def _share() -> tuple:
+        """The pipelined step's pass sharing (:data:`.solver.step.SHARE_BATCH`,
+        :data:`.solver.step.SHARE_ORDER`), read at each launch so that benchmarks can set
+        them on :mod:`taichi_ice.kernels` without a recompilation."""
+        return int(K.SHARE_BATCH), int(K.SHARE_ORDER)
 
     def _run_steps(self, n_steps: int) -> None:
         """``n_steps`` steps; on the serial path in launches of up to :data:`SERIAL_CHUNK`
@@ -733,12 +741,17 @@ class IceTank:
             for _ in range(n_steps):
                 self.step()
             return
-        kern = K.k_advance_duo if ex == "cpu-pipelined" else K.k_advance_serial
+        pipe = ex == "cpu-pipelined"
+        share = self._share()
         it = self.solver.iterations
         left = n_steps
         while left > 0:
             stop = self._break_after_step()
-            ret = int(kern(self.m, self.s, min(left, SERIAL_CHUNK), it, 1 if stop else 0))
+            args = (self.m, self.s, min(left, SERIAL_CHUNK), it, 1 if stop else 0)
+            if pipe:
+                ret = int(K.k_advance_duo(*args, *share))
+            else:
+                ret = int(K.k_advance_serial(*args))
             done, flagged = divmod(ret, 2)
             left -= done
             self.step_count += done

@@ -448,7 +448,7 @@ def solve_all(m: ti.template(), s: ti.template(), iters):
     sched_begin(s, iters)
     sched_mark(s, 0, nu)
     sched_limits(s, 0, nblk, 0)
-    sched_run(m, s, 0, iters, nblk, nu, 0, -1, 0)
+    sched_run(m, s, iters, nblk, nu)
 
 
 @ti.func
@@ -487,48 +487,41 @@ def sched_limits(s: ti.template(), j0, j1, hi):
 
 
 @ti.func
-def sched_run(m: ti.template(), s: ti.template(), p0, p1, nready, nu, ext, pub, cq):
-    """Let passes ``p0 .. p1 - 1`` take turns, one block each while it is allowed
+def sched_run(m: ti.template(), s: ti.template(), iters, nready, nu):
+    """Let the ``iters`` passes take turns, one block each while it is allowed
     (:func:`solve_all`), over the first ``nready`` blocks (those whose ``s.blk_hi`` is set;
-    ``nu`` units listed), until none can go on. Pass 0 may solve any of them; pass ``it``
-    block ``f`` once pass ``it - 1`` has solved every block up to ``s.blk_hi[f]``. On one
-    thread ``p0 = 0``. The pipelined step (:func:`.step.duo_step`) gives each thread its own
-    passes: then pass ``p0 - 1`` belongs to the other thread, which has solved ``ext`` of
-    its blocks, and with ``pub >= 0`` the blocks done by pass ``p1 - 1`` are published in
-    ``s.duo[pub]`` (an atomic, so the other thread sees them after their results).
-    Returns the number of blocks solved."""
+    ``nu`` units listed), until none can go on: the one-thread schedule. Pass 0 may solve
+    any of them; pass ``it`` block ``f`` once pass ``it - 1`` has solved every block up to
+    ``s.blk_hi[f]``. Returns the number of blocks solved."""
     go = 1
     done = 0
     while go == 1:
         go = 0
-        for it in range(p0, p1):
+        for it in range(iters):
             f = s.front[it * FRONT_STRIDE]
             ok = f < nready
             if ok and it > 0:
-                prev = ext
-                if it > p0:
-                    prev = s.front[(it - 1) * FRONT_STRIDE]
-                ok = prev > s.blk_hi[f]
+                ok = s.front[(it - 1) * FRONT_STRIDE] > s.blk_hi[f]
             if ok:
                 first, rd, wr, skip_on = pass_setup(m, it)
                 for u in range(f * SCHED_BLOCK, ti.min(nu, (f + 1) * SCHED_BLOCK)):
-                    solve_listed(m, s, u, it, first, rd, wr, skip_on, cq, True)
+                    solve_listed(m, s, u, it, first, rd, wr, skip_on, 0, True)
                 s.front[it * FRONT_STRIDE] = f + 1
-                if pub >= 0 and it == p1 - 1:
-                    ti.atomic_max(s.duo[pub], f + 1)
                 go = 1
                 done += 1
     return done
 
 
 @ti.func
-def sched_shared(m: ti.template(), s: ti.template(), p1, nready, nu, cq):
+def sched_shared(m: ti.template(), s: ti.template(), p1, nready, nu, cq, down, batch):
     """:func:`sched_run` for the pipelined step with the passes shared by both threads:
-    passes ``0 .. p1 - 1`` take turns, one block each while allowed, but a pass's block is
-    solved by whichever thread first takes the pass's lock (``s.front[it * FRONT_STRIDE +
-    1]``, an atomic or); under it the thread checks the pass's front and the previous
-    pass's again, solves the block and publishes the new front (an atomic add, after the
-    block's results), then releases the lock. One pass is never solved by two threads at
+    passes ``0 .. p1 - 1`` take turns, but a pass's blocks are solved by whichever thread
+    first takes the pass's lock (``s.front[it * FRONT_STRIDE + 1]``, an atomic or). Under
+    it the thread checks the pass's front and the previous pass's again, solves up to
+    ``batch`` ready blocks of the pass (each front published with an atomic add, after the
+    block's results), then releases the lock. ``down``: the passes are scanned from the
+    last one down (the second thread: so the two threads meet in the middle of the passes
+    instead of both trying the first ones). One pass is never solved by two threads at
     once, and a pass's block goes only once the previous pass has solved every block that
     shares a body with it, so two blocks solved at the same time never share a body (as in
     :func:`sched_run`). Returns the number of blocks solved."""
@@ -536,7 +529,10 @@ def sched_shared(m: ti.template(), s: ti.template(), p1, nready, nu, cq):
     done = 0
     while go == 1:
         go = 0
-        for it in range(p1):
+        for jt in range(p1):
+            it = jt
+            if down != 0:
+                it = p1 - 1 - jt
             q = it * FRONT_STRIDE
             f = s.front[q]  # a hint; checked again under the lock
             ok = f < nready
@@ -545,17 +541,23 @@ def sched_shared(m: ti.template(), s: ti.template(), p1, nready, nu, cq):
             if ok:
                 if ti.atomic_or(s.front[q + 1], 1) == 0:
                     f = ti.atomic_add(s.front[q], 0)
-                    ok = f < nready
-                    if ok and it > 0:
-                        ok = ti.atomic_add(s.front[q - FRONT_STRIDE], 0) > s.blk_hi[f]
-                    if ok:
+                    n = 0
+                    while n < batch:
+                        ok = f < nready
+                        if ok and it > 0:
+                            ok = ti.atomic_add(s.front[q - FRONT_STRIDE], 0) > s.blk_hi[f]
+                        if not ok:
+                            break
                         first, rd, wr, skip_on = pass_setup(m, it)
                         for u in range(f * SCHED_BLOCK, ti.min(nu, (f + 1) * SCHED_BLOCK)):
                             solve_listed(m, s, u, it, first, rd, wr, skip_on, cq, True)
                         ti.atomic_add(s.front[q], 1)
-                        go = 1
-                        done += 1
+                        f += 1
+                        n += 1
                     ti.atomic_and(s.front[q + 1], 0)
+                    if n > 0:
+                        go = 1
+                        done += n
     return done
 
 

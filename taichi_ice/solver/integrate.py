@@ -142,13 +142,12 @@ def integrate_floe(m: ti.template(), s: ti.template(), a, buf, par, mode, serial
     s.pcn[a] = s.cn[a]
     c0 = s.cbase[a]
     s.pbase[a] = c0
-    wr = par
     under = 0
     for k in range(s.cn[a]):
         c = c0 + k
         rec = s.cf[c]
         imp = s.ci[c]
-        s.pk[wr, c] = s.ck[c]
+        s.pk[par, c] = s.ck[c]
         bb = s.cb[c]
         vb, wb, vpb, wpb = body_velocity(m, s, bb, buf)
         if bb == H and mode == MODE_TOWING:
@@ -172,7 +171,7 @@ def integrate_floe(m: ti.template(), s: ti.template(), a, buf, par, mode, serial
             saturated = tl >= 0.999 * rec[MUS] * lnt
             if saturated and ti.sqrt(vt1 * vt1 + vt2 * vt2) > SLIDE_EPS:
                 sliding = 1.0
-        s.pw[wr, c] = ti.Vector([imp[LN], imp[LT], imp[LT2], sliding])
+        s.pw[par, c] = ti.Vector([imp[LN], imp[LT], imp[LT2], sliding])
         if rec[CAP] > 0.0:
             ratio = imp[LN] / rec[CAP]
             if ti.static(serial):

@@ -134,12 +134,12 @@ FRONT_STRIDE = 16
 #: groups 32 slots (128 bytes) apart, so that what one thread writes often never shares a
 #: cache line with what the other writes. Thread 1 joining, the steps the first thread has
 #: started and their rebuild flag; what the walk has published (blocks ready, units listed,
-#: grid lines done, blocks done by the first thread's last pass); the steps the second
+#: grid lines done); the steps the second
 #: thread has finished, the stop request and the pass split; each thread's waits; the
 #: second thread's unit counters (at ``DU_CNT + N_QUIET``, ``DU_CNT + N_IDLE``). The passes'
 #: locks of the pipelined step are ``s.front[it * FRONT_STRIDE + 1]``
 DU_CLAIM, DU_STEP, DU_REB = 64, 65, 66
-DU_READY, DU_NU, DU_LINE, DU_FRONT = 96, 97, 98, 99
+DU_READY, DU_NU, DU_LINE = 96, 97, 98
 DU_DONE, DU_STOP, DU_K = 128, 129, 130
 DU_WAIT_A = 160
 DU_WAIT_B = 192

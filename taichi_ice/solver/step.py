@@ -47,7 +47,6 @@ from .layout import (
     DU_CNT,
     DU_DONE,
     DU_FIX,
-    DU_FRONT,
     DU_K,
     DU_LINE,
     DU_NU,
@@ -225,18 +224,9 @@ def step_streamed(m: ti.template(), s: ti.template(), iters):
     So each floe's data are read from memory about once per step instead of once per
     phase. Every unit sees the inputs of the pass-by-pass order, and integration is per
     floe (its reductions are fixed point or order-free maxima)."""
-    rebuild = s.si[N_REBUILD]
-    if rebuild >= 1:
-        # the order of the walk: every floe's cell first (the prediction does not need it)
-        for a in range(s.si[N_LIVE]):
-            count_floe(m, s, a)
-    phase_row_scan(m, s, True)
-    phase_global_scan_and_vessel_predict(m, s)
-    phase_scatter(m, s, True)
+    rebuild = step_start(m, s)
     nl, _ll = grid_lines(m)
     nlive = s.si[N_LIVE]
-    H = s.hull_index
-    B = SCHED_BLOCK
     buf = (iters + 1) % 2
     last = iters - 1
     hull_last = hull_last_line(m, s)
@@ -248,58 +238,109 @@ def step_streamed(m: ti.template(), s: ti.template(), iters):
     nint = 0  # lines integrated
     npred = 0  # lines predicted
     for L in range(nl):
-        # predicted one line ahead: the narrow phase of line L reads its neighbours'
-        while npred < nl and npred <= L + 1:
-            k0, k1 = line_span(s, npred, nl, nlive)
-            for i in range(k0, k1):
-                predict_floe(m, s, s.sorted_id[i])
-            npred += 1
-        i0, i1 = line_span(s, L, nl, nlive)
-        for i in range(i0, i1):
-            narrow_floe(m, s, s.sorted_id[i], True)
-        nu = s.si[N_UNITS]
-        s.line_units[L] = nu
-        for u in range(marked, nu):
-            if s.ul[u][UL_B] == H:
-                hull_blk = ti.min(hull_blk, u // B)
-                if L > hull_last:
-                    ti.atomic_add(s.si[N_LATE], 1)
-        sched_mark(s, marked, nu)
-        marked = nu
-        nb = (nu + B - 1) // B
-        if L + 1 < nl:
-            nb = 0
-            if L >= 2:
-                nb = s.line_units[L - 2] // B
-            if L < hull_last:
-                nb = ti.min(nb, hull_blk)
-        if nb > nready:
-            hi = sched_limits(s, nready, nb, hi)
-            nready = nb
-        sched_run(m, s, 0, iters, nready, s.si[N_UNITS], 0, -1, 0)
+        npred, marked, hull_blk, nready, hi = walk_line(m, s, L, nl, nlive, hull_last, npred,
+                                                        marked, hull_blk, nready, hi)
+        sched_run(m, s, iters, nready, s.si[N_UNITS])
         # integrate the lines that are done; after the last line, "line" nl: the floes that
         # waited, in index order (one call site: every inlined copy costs compile time)
         while nint <= nl and (nint + 2 <= L or L + 1 == nl):
-            walk = 1
-            j0 = 0
-            j1 = nlive
             if nint < nl:
-                if s.front[last * FRONT_STRIDE] * B < s.line_units[ti.min(nint + 2, nl - 1)]:
+                if s.front[last * FRONT_STRIDE] * SCHED_BLOCK < s.line_units[
+                        ti.min(nint + 2, nl - 1)]:
                     break
-                j0, j1 = line_span(s, nint, nl, nlive)
-            else:
-                walk = 0
-            for i in range(j0, j1):
-                a = i
-                if walk == 1:
-                    a = s.sorted_id[i]
-                if s.defer[a] == 1 - walk:
-                    integrate_floe(m, s, a, buf, s.si[N_PAR], s.si[MODE], True)
+            integrate_line(m, s, nint, nl, nlive, buf, s.si[N_PAR], s.si[MODE])
             nint += 1
+    step_end(m, s, rebuild, buf)
+
+
+@ti.func
+def step_start(m: ti.template(), s: ti.template()):
+    """The start of a streamed step: on a rebuild step every floe counted into its cell
+    first (that gives the order of the walk; the prediction does not need it), the scans,
+    the vessel's prediction and the floes scattered in walk order. Returns the rebuild
+    flag."""
+    rebuild = s.si[N_REBUILD]
+    if rebuild >= 1:
+        for a in range(s.si[N_LIVE]):
+            count_floe(m, s, a)
+    phase_row_scan(m, s, True)
+    phase_global_scan_and_vessel_predict(m, s)
+    phase_scatter(m, s, True)
+    return rebuild
+
+
+@ti.func
+def step_end(m: ti.template(), s: ti.template(), rebuild, buf):
+    """The end of a streamed step: the cell counts cleared after a rebuild, then the
+    vessel (its impulse totals in buffer ``buf``)."""
     if rebuild >= 1:
         for c in range(m.ncells_f[None]):
             s.cell_count[c] = 0
     phase_vessel(m, s, buf)
+
+
+@ti.func
+def walk_line(m: ti.template(), s: ti.template(), L, nl, nlive, hull_last, npred, marked,
+              hull_blk, nready, hi):
+    """Grid line ``L`` of a streamed step's walk: the floes predicted up to line ``L + 1``
+    (the narrow phase of line ``L`` reads its neighbours' predictions), the narrow phase of
+    line ``L``, its units recorded for the pass schedule (:func:`.contact.sched_mark`;
+    ``s.line_units[L]``, the first block with a vessel unit, the vessel units listed after
+    :func:`hull_last_line`), and the limits of the blocks that have become complete
+    (:func:`.contact.sched_limits`): every floe of lines ``<= L - 1`` has all its units
+    listed, and so have the bodies of the units listed up to line ``L - 2``; blocks from the
+    first one with a vessel unit on wait until the walk is past the vessel. Returns the
+    walk's running values ``npred, marked, hull_blk, nready, hi`` (lines predicted, units
+    marked, the first vessel block, blocks ready, the running maximum of ``s.blk_hi``)."""
+    while npred < nl and npred <= L + 1:
+        k0, k1 = line_span(s, npred, nl, nlive)
+        for i in range(k0, k1):
+            predict_floe(m, s, s.sorted_id[i])
+        npred += 1
+    i0, i1 = line_span(s, L, nl, nlive)
+    for i in range(i0, i1):
+        narrow_floe(m, s, s.sorted_id[i], True)
+    nu = s.si[N_UNITS]
+    s.line_units[L] = nu
+    H = s.hull_index
+    for u in range(marked, nu):
+        if s.ul[u][UL_B] == H:
+            hull_blk = ti.min(hull_blk, u // SCHED_BLOCK)
+            if L > hull_last:
+                ti.atomic_add(s.si[N_LATE], 1)
+    sched_mark(s, marked, nu)
+    marked = nu
+    nb = (nu + SCHED_BLOCK - 1) // SCHED_BLOCK
+    if L + 1 < nl:
+        nb = 0
+        if L >= 2:
+            nb = s.line_units[L - 2] // SCHED_BLOCK
+        if L < hull_last:
+            nb = ti.min(nb, hull_blk)
+    if nb > nready:
+        hi = sched_limits(s, nready, nb, hi)
+        nready = nb
+    return npred, marked, hull_blk, nready, hi
+
+
+@ti.func
+def integrate_line(m: ti.template(), s: ti.template(), j, nl, nlive, buf, par, mode):
+    """Integrate grid line ``j`` of the walk (its floes that do not wait for the vessel);
+    "line" ``j = nl``: the floes that waited (:func:`hull_last_line`), in index order, so
+    the breaking flags keep their order."""
+    walk = 1
+    j0 = 0
+    j1 = nlive
+    if j < nl:
+        j0, j1 = line_span(s, j, nl, nlive)
+    else:
+        walk = 0
+    for i in range(j0, j1):
+        a = i
+        if walk == 1:
+            a = s.sorted_id[i]
+        if s.defer[a] == 1 - walk:
+            integrate_floe(m, s, a, buf, par, mode, True)
 
 
 #: items per thread in :func:`k_advance_duo`'s loop. Taichi's CPU backend hands a range-for
@@ -310,6 +351,11 @@ DUO_GRAIN = 4096
 #: it does the launch's steps alone (a thread pool of one thread, or a thread that never
 #: starts): about 20 ms
 DUO_JOIN_SPINS = 200000
+#: the pipelined step's defaults for :func:`k_advance_duo`'s ``batch`` (blocks solved per
+#: take of a pass's lock) and ``order`` (1: the second thread scans the passes from the
+#: last one down); see README, "A tenth round"
+SHARE_BATCH = 16
+SHARE_ORDER = 1
 
 
 @ti.func
@@ -333,7 +379,8 @@ def backoff(seed):
 
 
 @ti.func
-def duo_step(m: ti.template(), s: ti.template(), tid, solo, iters, step, stop_on_flag):
+def duo_step(m: ti.template(), s: ti.template(), tid, solo, iters, step, stop_on_flag, batch,
+             order):
     """Step ``step`` of a launch of :func:`k_advance_duo` on thread ``tid``: the streamed step
     (:func:`step_streamed`) split between two threads as a pipeline; with ``solo`` thread
     0 does it all, in the serial step's order. Returns 1 when the launch is to stop.
@@ -379,41 +426,25 @@ def duo_step(m: ti.template(), s: ti.template(), tid, solo, iters, step, stop_on
             if fix > 0:
                 s.duo[DU_K] = fix - 1  # both threads write the same value
             k = ti.max(0, ti.min(s.duo[DU_K], iters - 1))
-        p0 = 0
-        p1 = k
-        if tail:
-            p1 = iters
-            if not lead:
-                p0 = k
         nl, _ll = grid_lines(m)
         nlive = s.si[N_LIVE]
         mode = s.si[MODE]
-        H = s.hull_index
-        B = SCHED_BLOCK
         buf = (iters + 1) % 2
         last = iters - 1
         rebuild = 0
-        par = 0
         hull_last = -1
         if lead:
-            rebuild = s.si[N_REBUILD]
-            if rebuild >= 1:
-                for a in range(nlive):
-                    count_floe(m, s, a)
-            phase_row_scan(m, s, True)
-            phase_global_scan_and_vessel_predict(m, s)
-            phase_scatter(m, s, True)
+            rebuild = step_start(m, s)
             sched_begin(s, iters)
             hull_last = hull_last_line(m, s)
             s.duo[DU_READY] = 0
             s.duo[DU_NU] = 0
             s.duo[DU_LINE] = 0
-            s.duo[DU_FRONT] = 0
             s.duo[DU_REB] = rebuild
             ti.atomic_add(s.duo[DU_STEP], 1)  # the step has started: publishes all of it
         else:
             rebuild = s.duo[DU_REB]
-        par = s.si[N_PAR]  # set by phase_global_scan_and_vessel_predict above
+        par = s.si[N_PAR]  # set by step_start above
         marked = 0
         nready = 0
         hi = 0
@@ -422,117 +453,72 @@ def duo_step(m: ti.template(), s: ti.template(), tid, solo, iters, step, stop_on
         npred = 0
         nln = 0  # lines walked
         wb = 0  # this thread's waits in the step (backoffs)
-        wf = 0  # the tail's waits before its first block
+        wf = 0  # the tail's waits before the first block of pass 0
         fin = 0
         while fin == 0:
             prog = 0
             if lead and nln < nl:
-                L = nln
-                while npred < nl and npred <= L + 1:
-                    k0, k1 = line_span(s, npred, nl, nlive)
-                    for i in range(k0, k1):
-                        predict_floe(m, s, s.sorted_id[i])
-                    npred += 1
-                i0, i1 = line_span(s, L, nl, nlive)
-                for i in range(i0, i1):
-                    narrow_floe(m, s, s.sorted_id[i], True)
-                nu = s.si[N_UNITS]
-                s.line_units[L] = nu
-                for u in range(marked, nu):
-                    if s.ul[u][UL_B] == H:
-                        hull_blk = ti.min(hull_blk, u // B)
-                        if L > hull_last:
-                            ti.atomic_add(s.si[N_LATE], 1)
-                sched_mark(s, marked, nu)
-                marked = nu
-                nb = (nu + B - 1) // B
-                if L + 1 < nl:
-                    nb = 0
-                    if L >= 2:
-                        nb = s.line_units[L - 2] // B
-                    if L < hull_last:
-                        nb = ti.min(nb, hull_blk)
-                if nb > nready:
-                    hi = sched_limits(s, nready, nb, hi)
-                    nready = nb
+                npred, marked, hull_blk, nready, hi = walk_line(
+                    m, s, nln, nl, nlive, hull_last, npred, marked, hull_blk, nready, hi)
                 nln += 1
                 if solo == 0:
                     # in this order: the tail reads them in the reverse one
-                    ti.atomic_max(s.duo[DU_NU], nu)
+                    ti.atomic_max(s.duo[DU_NU], s.si[N_UNITS])
                     ti.atomic_max(s.duo[DU_LINE], nln)
                     ti.atomic_max(s.duo[DU_READY], nready)
                 prog = 1
             rdy = nready
             lines = nln
             nuv = 0
-            ext = 0
-            pub = -1
             cq = 0
             if lead:
                 nuv = s.si[N_UNITS]
-                if solo == 0:
-                    pub = DU_FRONT
             else:
                 rdy = aread(s, DU_READY)
                 lines = aread(s, DU_LINE)
                 nuv = aread(s, DU_NU)
-                ext = aread(s, DU_FRONT)
                 cq = DU_CNT
             if solo == 1:
-                if sched_run(m, s, p0, p1, rdy, nuv, ext, pub, cq) > 0:
+                if sched_run(m, s, iters, rdy, nuv) > 0:
                     prog = 1
             else:
                 pk = iters
                 if lead and nln < nl:
                     pk = k  # while walking, thread 0 takes only the first k passes
                 if pk > 0:
-                    if sched_shared(m, s, pk, rdy, nuv, cq) > 0:
+                    if sched_shared(m, s, pk, rdy, nuv, cq, tid * order, batch) > 0:
                         prog = 1
             if tail:
                 # integrate the lines that are done (as in step_streamed); after the last
                 # line, "line" nl: the floes that waited, in index order
                 while nint <= nl:
-                    walk = 1
-                    j0 = 0
-                    j1 = nlive
                     fl = s.front[last * FRONT_STRIDE]
                     if solo == 0:
                         fl = ti.atomic_add(s.front[last * FRONT_STRIDE], 0)
                     if nint < nl:
                         if nint + 3 > lines and lines < nl:
                             break
-                        if fl * B < s.line_units[ti.min(nint + 2, nl - 1)]:
+                        if fl * SCHED_BLOCK < s.line_units[ti.min(nint + 2, nl - 1)]:
                             break
-                        j0, j1 = line_span(s, nint, nl, nlive)
-                    else:
-                        if lines < nl or fl * B < nuv:
-                            break
-                        walk = 0
-                    for i in range(j0, j1):
-                        a = i
-                        if walk == 1:
-                            a = s.sorted_id[i]
-                        if s.defer[a] == 1 - walk:
-                            integrate_floe(m, s, a, buf, par, mode, True)
+                    elif lines < nl or fl * SCHED_BLOCK < nuv:
+                        break
+                    integrate_line(m, s, nint, nl, nlive, buf, par, mode)
                     nint += 1
                     prog = 1
                 if nint > nl:
                     fin = 1
             elif nln == nl:
-                if ti.atomic_add(s.front[last * FRONT_STRIDE], 0) * B >= nuv:
+                if ti.atomic_add(s.front[last * FRONT_STRIDE], 0) * SCHED_BLOCK >= nuv:
                     fin = 1
             if fin == 0 and prog == 0:
                 wb += backoff(wb)
-                if not lead and p1 > p0 and s.front[p0 * FRONT_STRIDE] == 0:
+                if not lead and s.front[0] == 0:
                     wf += 1
         if not lead:
             s.duo[DU_WAIT_B] = wb
             s.duo[DU_WAIT_B + 1] = wf
         if tail:
-            if rebuild >= 1:
-                for c in range(m.ncells_f[None]):
-                    s.cell_count[c] = 0
-            phase_vessel(m, s, buf)
+            step_end(m, s, rebuild, buf)
             if solo == 0:
                 for q in ti.static((N_QUIET, N_IDLE)):
                     s.si[q] += s.duo[DU_CNT + q]
@@ -553,7 +539,8 @@ def duo_step(m: ti.template(), s: ti.template(), tid, solo, iters, step, stop_on
 
 
 @ti.func
-def duo_worker(m: ti.template(), s: ti.template(), tid, nsteps, iters, stop_on_flag):
+def duo_worker(m: ti.template(), s: ti.template(), tid, nsteps, iters, stop_on_flag, batch,
+               order):
     """Thread ``tid``'s part of :func:`k_advance_duo`: join (thread 1 claims ``DU_CLAIM``;
     thread 0 waits for that at most :data:`DUO_JOIN_SPINS` and else claims it itself and
     runs alone), then the steps (:func:`duo_step`). ``DU_SOLO`` set: thread 0 alone at
@@ -577,17 +564,20 @@ def duo_worker(m: ti.template(), s: ti.template(), tid, nsteps, iters, stop_on_f
         st = 0
         for step in range(nsteps):
             if st == 0:
-                st = duo_step(m, s, tid, solo, iters, step, stop_on_flag)
+                st = duo_step(m, s, tid, solo, iters, step, stop_on_flag, batch, order)
 
 
 @ti.kernel
 def k_advance_duo(m: ti.template(), s: ti.template(), nsteps: ti.i32, iters: ti.i32,
-                  stop_on_flag: ti.i32) -> ti.i32:
+                  stop_on_flag: ti.i32, batch: ti.i32, order: ti.i32) -> ti.i32:
     """:func:`k_advance_serial` on two threads (``solver.cpu_pipeline``): up to ``nsteps``
     whole steps in one launch, each split between two threads as a pipeline
-    (:func:`duo_step`), with the same result bit for bit. Returns ``2 * steps_done +
-    flagged``. Needs Taichi's thread pool to have at least two threads (else thread 0 runs
-    the launch alone, after waiting about 20 ms for the other)."""
+    (:func:`duo_step`), with the same result bit for bit. ``batch``: blocks a thread solves
+    per take of a pass's lock (:data:`SHARE_BATCH`); ``order = 1``: the second thread scans
+    the passes from the last one down (:data:`SHARE_ORDER`). Both are run-time arguments,
+    so tuning them recompiles nothing. Returns ``2 * steps_done + flagged``. Needs Taichi's
+    thread pool to have at least two threads (else thread 0 runs the launch alone, after
+    waiting about 20 ms for the other)."""
     ti.loop_config(serialize=True)
     for _ in range(1):
         s.duo[DU_CLAIM] = 0
@@ -596,7 +586,7 @@ def k_advance_duo(m: ti.template(), s: ti.template(), nsteps: ti.i32, iters: ti.
         s.duo[DU_STOP] = 0
     for i in range(2 * DUO_GRAIN):
         if i % DUO_GRAIN == 0:
-            duo_worker(m, s, i // DUO_GRAIN, nsteps, iters, stop_on_flag)
+            duo_worker(m, s, i // DUO_GRAIN, nsteps, iters, stop_on_flag, batch, order)
     flagged = 0
     if s.si[N_FLAG] > 0:
         flagged = 1

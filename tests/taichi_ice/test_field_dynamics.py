@@ -155,13 +155,15 @@ def test_serial_path_equals_threaded_path(flexural_strength, mode, tolerance):
     assert np.array_equal(l1, l2)
 
 
-@pytest.mark.parametrize("flexural_strength,mode,split,solo",
-                         [(None, "dp", None, False), (None, "dp", 0, False),
-                          (None, "dp", 9, False), (3.0e2, "towing", 4, False),
-                          (None, "towing", None, True)],
+@pytest.mark.parametrize("flexural_strength,mode,split,solo,share",
+                         [(None, "dp", None, False, None), (None, "dp", 0, False, None),
+                          (None, "dp", 9, False, None), (3.0e2, "towing", 4, False, None),
+                          (None, "towing", None, True, None),
+                          (None, "dp", None, False, (1, 0)), (None, "dp", 3, False, (4, 1))],
                          ids=["dp-adaptive", "dp-split-0", "dp-split-9", "breaking-split-4",
-                              "solo"])
-def test_pipelined_path_equals_serial_path(flexural_strength, mode, split, solo):
+                              "solo", "dp-one-block-ascending", "dp-four-blocks-descending"])
+def test_pipelined_path_equals_serial_path(flexural_strength, mode, split, solo, share,
+                                           monkeypatch):
     """The pipelined step (``solver.cpu_pipeline``: the streamed step on two threads, thread
     0 walking the grid and solving blocks of the first ``k`` Jacobi passes between lines,
     thread 1 solving blocks of any pass, the integration and the vessel; a pass's block to
@@ -170,8 +172,15 @@ def test_pipelined_path_equals_serial_path(flexural_strength, mode, split, solo)
     counts apart; thread 1 adds its counts at the end of a step). For the adaptive ``k`` (it
     moves while the run goes), no pass for thread 0 while it walks (``k = 0``), all but the
     last (``k = 9``), and thread 0 alone (the fallback when the second thread does not
-    join). With floes breaking, a launch stops after a flagging step on both threads."""
+    join). With floes breaking, a launch stops after a flagging step on both threads. The
+    pass sharing's two run-time choices (``batch``: blocks per take of a pass's lock;
+    ``order``: the second thread scans the passes from the last one down) are run at the
+    shipped defaults and at both other corners."""
     import taichi_ice
+
+    if share is not None:
+        monkeypatch.setattr(K, "SHARE_BATCH", share[0])
+        monkeypatch.setattr(K, "SHARE_ORDER", share[1])
 
     if taichi_ice.runtime.cpu_threads() < 2:
         pytest.skip("the pipelined step needs two threads in Taichi's pool")
@@ -191,6 +200,24 @@ def test_pipelined_path_equals_serial_path(flexural_strength, mode, split, solo)
     for k in ("position_t", "angle", "velocity_t", "omega", "heave", "roll", "pitch"):
         assert np.array_equal(s1[k], s2[k]), k
     assert np.array_equal(l1, l2)
+
+
+def test_a_tank_from_the_pool_starts_with_clear_pipeline_slots():
+    """Tanks of one field-shape bucket share their Taichi fields through a pool. The
+    pipelined step's slots (``s.duo``: the host's knobs ``DU_FIX`` and ``DU_SOLO``, the
+    adaptive split ``DU_K``) must start cleared in the next tank: before they were cleared,
+    one tank with ``DU_SOLO`` set made every later pipelined tank in the process run on one
+    thread (results still equal, so no result test saw it)."""
+    f = packed_field(seed=3, L=14.0, W=5.0)
+    t1 = IceTank(f, None, tank=TankParams(14.0, 5.0))
+    for q, val in ((K.DU_SOLO, 1), (K.DU_FIX, 5), (K.DU_K, 7), (K.DU_WAIT_B, 99)):
+        t1.s.duo[q] = val
+    slots = t1.s.duo
+    t1.close()
+    t2 = IceTank(f, None, tank=TankParams(14.0, 5.0))
+    assert t2.s.duo is slots  # the same fields came back (else this shows nothing)
+    assert not t2.s.duo.to_numpy().any()
+    t2.close()
 
 
 def test_determinism_two_runs_identical():
