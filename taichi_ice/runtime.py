@@ -16,6 +16,16 @@ __all__ = ["init", "is_initialized", "precision", "arch", "cpu_threads", "Solver
 
 _STATE: dict = {"initialized": False, "arch": None, "precision": None}
 
+#: Size limit (bytes) of Taichi's offline kernel cache that :func:`init` sets, unless the
+#: environment variable ``TI_OFFLINE_CACHE_MAX_SIZE_OF_FILES`` sets one. Taichi's own default
+#: is 100 MiB with least-recently-used cleaning of a quarter of the files at every exit once
+#: the cache is over the limit. The solver's kernels for a few field-size buckets, one-thread
+#: and pipelined, plus the test suite's, come to about that (the cache of this project's CI
+#: machine held 90 MB in 2 799 files), so every exit evicted kernels that take 6 to 15
+#: minutes each to compile again on a 2-core machine, with nothing in the log to say so.
+#: Taichi stores the limit as a C ``int``, hence just under 2 GiB.
+KERNEL_CACHE_BYTES = 2_000_000_000
+
 
 class SolverDivergedError(RuntimeError):
     """The ice tank produced a non-finite or exploding state.
@@ -74,6 +84,8 @@ def init(arch: str = "cpu", precision: str = "f64", *, cpu_threads: int | None =
     # one-thread and the threaded kernels (compiled differently) agree bit for bit
     kw = dict(default_fp=fp, default_ip=ti.i32, debug=debug, offline_cache=True,
               fast_math=False, log_level=ti.WARN)
+    if not os.environ.get("TI_OFFLINE_CACHE_MAX_SIZE_OF_FILES", "").strip():
+        kw["offline_cache_max_size_of_files"] = KERNEL_CACHE_BYTES
     if cpu_threads is None and os.environ.get("ICETANK_CPU_THREADS", "").strip():
         raw = os.environ["ICETANK_CPU_THREADS"].strip()
         try:

@@ -72,6 +72,39 @@ def test_bad_cpu_threads_variable_names_it(value):
     assert f"ICETANK_CPU_THREADS={value!r}: must be an integer >= 1" in r.stderr
 
 
+@pytest.mark.parametrize("env_limit", [None, "12345678"])
+def test_kernel_cache_limit_is_raised_unless_the_user_sets_one(env_limit, tmp_path):
+    """Taichi's offline kernel cache drops a quarter of its files at every exit once it
+    holds more than its limit (100 MiB by default), which this project's kernels reach, so
+    :func:`taichi_ice.init` raises the limit to ``KERNEL_CACHE_BYTES``; a limit the user sets
+    with ``TI_OFFLINE_CACHE_MAX_SIZE_OF_FILES`` wins. A fresh process each (this one's Taichi
+    is already initialised), with its cache in a temporary folder: a small limit would
+    otherwise clean the real cache at the process's exit."""
+    import os
+    import subprocess
+    import sys
+
+    from taichi_ice.runtime import KERNEL_CACHE_BYTES
+
+    env = dict(os.environ, TI_OFFLINE_CACHE_FILE_PATH=str(tmp_path))
+    env.pop("TI_OFFLINE_CACHE_MAX_SIZE_OF_FILES", None)
+    if env_limit is not None:
+        env["TI_OFFLINE_CACHE_MAX_SIZE_OF_FILES"] = env_limit
+    code = ("import taichi as ti, taichi_ice; taichi_ice.init('cpu'); "
+            "c = ti.lang.impl.current_cfg(); "
+            "print(c.offline_cache_max_size_of_files, c.offline_cache_cleaning_policy, "
+            "c.offline_cache_file_path)")
+    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 0, r.stderr
+    size, policy, path = r.stdout.split()[-3:]
+    assert os.path.realpath(path.rstrip("/")) == os.path.realpath(tmp_path)
+    want = KERNEL_CACHE_BYTES if env_limit is None else int(env_limit)
+    assert int(size) == want
+    assert KERNEL_CACHE_BYTES > 100 * 1024 * 1024  # above Taichi's default, or pointless
+    assert policy == "lru"
+
+
 def test_reinit_with_other_config_is_refused():
     with pytest.raises(RuntimeError, match="already initialised"):
         taichi_ice.init("cpu", "f32")
