@@ -524,7 +524,9 @@ def sched_shared(m: ti.template(), s: ti.template(), p1, nready, nu, cq, down, b
     instead of both trying the first ones). One pass is never solved by two threads at
     once, and a pass's block goes only once the previous pass has solved every block that
     shares a body with it, so two blocks solved at the same time never share a body (as in
-    :func:`sched_run`). Returns the number of blocks solved."""
+    :func:`sched_run`). With ``batch = 1`` and ``down = 0`` on one thread it takes the
+    blocks in :func:`sched_run`'s order: the pipelined kernel's one-thread fallback uses it
+    so, to hold one copy of the contact solve. Returns the number of blocks solved."""
     go = 1
     done = 0
     while go == 1:

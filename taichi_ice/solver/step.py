@@ -403,7 +403,10 @@ def duo_step(m: ti.template(), s: ti.template(), tid, solo, iters, step, stop_on
     which neither thread waits for the other (the waits of the last step; ``DU_K``;
     ``DU_WAIT_A``, ``DU_WAIT_B``, ``DU_WAIT_B + 1``: the lead's waits for the tail at the
     step's start, the tail's waits, and those before its first block). With ``solo`` the
-    lead runs :func:`.contact.sched_run`, the one-thread schedule."""
+    lead runs :func:`.contact.sched_shared` over all passes one block per take, which is
+    the one-thread schedule's order (:func:`.contact.sched_run`); one copy of the contact
+    solve in the kernel instead of two cut its compilation from about 12 to 7 minutes on
+    the 2-core machine."""
     lead = tid == 0
     tail = tid == 1 or solo == 1
     stop = 0
@@ -478,16 +481,15 @@ def duo_step(m: ti.template(), s: ti.template(), tid, solo, iters, step, stop_on
                 lines = aread(s, DU_LINE)
                 nuv = aread(s, DU_NU)
                 cq = DU_CNT
+            pk = iters
+            bt = batch
             if solo == 1:
-                if sched_run(m, s, iters, rdy, nuv) > 0:
+                bt = 1  # one block per pass in turn: the one-thread schedule (sched_run)
+            elif lead and nln < nl:
+                pk = k  # while walking, thread 0 takes only the first k passes
+            if pk > 0:
+                if sched_shared(m, s, pk, rdy, nuv, cq, tid * order, bt) > 0:
                     prog = 1
-            else:
-                pk = iters
-                if lead and nln < nl:
-                    pk = k  # while walking, thread 0 takes only the first k passes
-                if pk > 0:
-                    if sched_shared(m, s, pk, rdy, nuv, cq, tid * order, batch) > 0:
-                        prog = 1
             if tail:
                 # integrate the lines that are done (as in step_streamed); after the last
                 # line, "line" nl: the floes that waited, in index order
