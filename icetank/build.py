@@ -162,6 +162,7 @@ def tank_params(sc: Scenario) -> dict:
                                 capacity_factor=sc.solver.capacity_factor,
                                 cpu_parallel=sc.solver.cpu_parallel,
                                 cpu_pipeline=sc.solver.cpu_pipeline,
+                                cpu_pipeline_auto=sc.solver.cpu_pipeline_auto,
                                 vertical=sc.solver.vertical,
                                 breaking_load_time=sc.solver.breaking_load_time,
                                 max_tilt_deg=sc.solver.max_tilt_deg,

@@ -260,6 +260,10 @@ class Solver:
         "bit-identical results, about 1.3-1.5 times faster on the 2-core reference machine; "
         "needs two free cores (ICETANK_CPU_THREADS or taichi_ice.init's cpu_threads >= 2), "
         "else the one-thread step runs")
+    cpu_pipeline_auto: bool = spec(
+        False, doc="with cpu_pipeline: time the pipelined and the one-thread step now and then "
+        "during the run and use the faster (same results bit for bit; compiles both kernels); "
+        "for machines whose second core may be busy")
     vertical: bool = spec(
         True, doc="floes move in heave, roll and pitch with hydrostatics (false: locked to the "
         "plane, the planar solver, for comparisons)")

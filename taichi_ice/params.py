@@ -232,6 +232,11 @@ class SolverParams:
         Bit-identical results. Needs Taichi's thread pool to have two threads or more
         (``taichi_ice.init(cpu_threads=...)``); with one, the one-thread step runs.
         Ignored with ``cpu_parallel`` and on the GPU
+    cpu_pipeline_auto : bool; with ``cpu_pipeline``, time both paths now and then while the
+        run goes and run the faster one (:class:`taichi_ice.pathchoice.PathChooser`: every
+        200 launches, 3 timed launches of each). The results are the same bit for bit; the
+        one-thread kernel is compiled too (minutes, once). For machines whose second core
+        may be busy, and for fields whose grid walk is most of the step
     vertical : bool; floes move in heave, roll and pitch with hydrostatics (default True).
         False locks them to the plane (the planar solver: hull contacts act through their
         horizontal part only; for comparisons)
@@ -257,6 +262,7 @@ class SolverParams:
     max_splits_per_step: int = 64
     cpu_parallel: bool = False
     cpu_pipeline: bool = False
+    cpu_pipeline_auto: bool = False
     vertical: bool = True
     breaking_load_time: float = 0.05
     max_tilt_deg: float = 80.0
@@ -287,6 +293,10 @@ class SolverParams:
             raise ValueError(f"solver.cpu_pipeline={self.cpu_pipeline!r}: must be true or "
                              "false")
         object.__setattr__(self, "cpu_pipeline", bool(self.cpu_pipeline))
+        if not isinstance(self.cpu_pipeline_auto, (bool, np.bool_)):
+            raise ValueError(f"solver.cpu_pipeline_auto={self.cpu_pipeline_auto!r}: must be "
+                             "true or false")
+        object.__setattr__(self, "cpu_pipeline_auto", bool(self.cpu_pipeline_auto))
         if not isinstance(self.vertical, (bool, np.bool_)):
             raise ValueError(f"solver.vertical={self.vertical!r}: must be true or false")
         object.__setattr__(self, "vertical", bool(self.vertical))

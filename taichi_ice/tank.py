@@ -37,6 +37,7 @@ from .params import (
     VesselParams,
     WaterParams,
 )
+from .pathchoice import PIPELINED, PathChooser
 from .runtime import SolverDivergedError, _require, runtime_token
 
 __all__ = ["IceTank", "AdvanceResult", "BreakEvent", "VESSEL_MODES"]
@@ -446,6 +447,9 @@ class IceTank:
         self.break_events: list[BreakEvent] = []
         self.skipped_splits = 0
         self.profile = False
+        #: with ``solver.cpu_pipeline_auto``: which step kernel each launch uses (None: the
+        #: execution's own)
+        self.path_chooser = PathChooser() if self.solver.cpu_pipeline_auto else None
         #: process breaking flags after every step (tests switch it off to split by hand)
         self.auto_break = True
         self.phase_s = {"broadphase": 0.0, "narrowphase": 0.0, "solve": 0.0,
@@ -667,8 +671,9 @@ class IceTank:
     def execution(self) -> str:
         """How a step runs: ``"gpu"``, ``"cpu-threaded"`` (``solver.cpu_parallel``),
         ``"cpu-pipelined"`` (``solver.cpu_pipeline``, with two threads or more: whole periods
-        in one launch on two threads) or ``"cpu-serial"`` (whole periods in one launch on one
-        thread)."""
+        in one launch on two threads; with ``solver.cpu_pipeline_auto`` each launch on the
+        path :attr:`path_chooser` picks) or ``"cpu-serial"`` (whole periods in one launch on
+        one thread)."""
         if runtime.arch() == "gpu":
             return "gpu"
         if self.solver.cpu_parallel:
@@ -742,17 +747,25 @@ class IceTank:
                 self.step()
             return
         pipe = ex == "cpu-pipelined"
+        chooser = self.path_chooser if pipe else None
         share = self._share()
         it = self.solver.iterations
         left = n_steps
         while left > 0:
             stop = self._break_after_step()
             args = (self.m, self.s, min(left, SERIAL_CHUNK), it, 1 if stop else 0)
-            if pipe:
+            duo = pipe
+            if chooser is not None:
+                path = chooser.next_path()
+                duo = path == PIPELINED
+                tl = time.perf_counter()
+            if duo:
                 ret = int(K.k_advance_duo(*args, *share))
             else:
                 ret = int(K.k_advance_serial(*args))
             done, flagged = divmod(ret, 2)
+            if chooser is not None:
+                chooser.record(path, time.perf_counter() - tl, done)
             left -= done
             self.step_count += done
             self.t = self.step_count * self.solver.dt

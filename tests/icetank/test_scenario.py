@@ -74,6 +74,25 @@ def test_wrong_type(tmp_path):
     assert "ice.thickness" in msg and "expected a number" in msg
 
 
+def test_pipeline_choice_key_reaches_the_tank(tmp_path):
+    """``solver.cpu_pipeline_auto`` is a true/false key, and the scenario's value reaches the
+    tank's solver parameters (the tank builds its path chooser from them)."""
+    msg = _errors(tmp_path, '[solver]\ncpu_pipeline_auto = "yes"\n')
+    assert "solver.cpu_pipeline_auto" in msg and "expected true or false" in msg
+    from icetank.build import tank_params
+
+    sc = load_scenario(DATA / "exp4100.toml",
+                       ["solver.cpu_pipeline=true", "solver.cpu_pipeline_auto=true"])
+    solver = tank_params(sc)["solver"]
+    assert solver.cpu_pipeline and solver.cpu_pipeline_auto
+    assert not tank_params(load_scenario(DATA / "exp4100.toml"))["solver"].cpu_pipeline_auto
+    for name in ("case2", "case2_suite2"):  # the two late-field cases ship it on
+        shipped = tank_params(load_scenario(DATA / f"{name}.toml"))["solver"]
+        assert shipped.cpu_pipeline and shipped.cpu_pipeline_auto
+    off = load_scenario(DATA / "case2.toml", ["solver.cpu_pipeline_auto=false"])
+    assert not tank_params(off)["solver"].cpu_pipeline_auto
+
+
 @pytest.mark.parametrize(
     "text, key, allowed",
     [

@@ -28,6 +28,7 @@ from .conftest import hand_field, square
     (lambda: SolverParams(dt=0.5), "solver.dt"),
     (lambda: SolverParams(iterations=2.5), "solver.iterations"),
     (lambda: SolverParams(cpu_pipeline="yes"), "solver.cpu_pipeline"),
+    (lambda: SolverParams(cpu_pipeline_auto=1), "solver.cpu_pipeline_auto"),
 ])
 def test_bad_parameters_name_the_field(make, name):
     with pytest.raises(ValueError, match=name.replace("[", r"\[").replace("]", r"\]")):
