@@ -157,6 +157,34 @@ def test_a_continued_run_shows_its_own_progress(capsys):
     assert "1.0/1.0 s sim" in capsys.readouterr().err
 
 
+def test_a_run_with_the_pipeline_choice_reports_its_launches_and_result():
+    """With ``solver.cpu_pipeline_auto`` the summary (and the results file's attributes)
+    says how many launches went to each step kernel; every period is one launch, and the
+    results are those of the one-thread run bit for bit."""
+    import taichi_ice
+
+    if taichi_ice.runtime.cpu_threads() < 2:
+        pytest.skip("the pipelined step needs two threads in Taichi's pool")
+    base = SMALL_DP + ["run.duration=1.0"]
+    runs = {}
+    for auto in (False, True):
+        extra = ["solver.cpu_pipeline=true", "solver.cpu_pipeline_auto=true"] if auto else []
+        loop = ClosedLoop(load_scenario(DATA / "case1.toml", base + extra))
+        try:
+            runs[auto] = loop.run(progress=False)
+        finally:
+            loop.close()
+    (ds0, sum0, _), (ds1, sum1, _) = runs[False], runs[True]
+    assert "pipelined_launches" not in sum0
+    n_periods = ds1.sizes["time"]
+    assert sum1["pipelined_launches"] + sum1["one_thread_launches"] == n_periods == 20
+    assert sum1["one_thread_launches"] >= 4  # the first check runs the one-thread kernel
+    assert ds1.attrs["summary_pipelined_launches"] == sum1["pipelined_launches"]
+    for k in ds0.data_vars:
+        if ds0[k].dtype.kind == "f":
+            assert np.array_equal(ds0[k].values, ds1[k].values, equal_nan=True), k
+
+
 def test_drift_path_leaving_the_tank_is_a_clear_error():
     from icetank.scenario import ScenarioError
 
