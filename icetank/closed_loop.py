@@ -43,6 +43,7 @@ from icetank.results import (
 )
 from icetank.runner import Progress, default_out, sigterm_as_interrupt
 from icetank.scenario import Scenario
+from taichi_ice.pathchoice import PIPELINED, SERIAL
 
 __all__ = ["ClosedLoop", "run_dp", "dp_summary"]
 
@@ -213,11 +214,11 @@ class ClosedLoop:
         summary["floes_start"] = int(self.field.n_floes)
         summary["floes_end"] = int(arrays["floe_count"][-1]) if log.n else summary["floes_start"]
         summary["splits"] = int(np.nansum(arrays["splits"])) if log.n else 0
-        ch = getattr(self.tank, "path_chooser", None)
-        if ch is not None and self.tank.execution == "cpu-pipelined":
+        ch = self.tank.path_chooser
+        if ch is not None:
             # solver.cpu_pipeline_auto: how many launches went to each step kernel
-            summary["pipelined_launches"] = int(ch.launches["pipelined"])
-            summary["one_thread_launches"] = int(ch.launches["serial"])
+            summary["pipelined_launches"] = int(ch.launches[PIPELINED])
+            summary["one_thread_launches"] = int(ch.launches[SERIAL])
         if status != "complete":
             summary["status"] = status
             summary["message"] = message

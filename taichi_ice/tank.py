@@ -447,9 +447,10 @@ class IceTank:
         self.break_events: list[BreakEvent] = []
         self.skipped_splits = 0
         self.profile = False
-        #: with ``solver.cpu_pipeline_auto``: which step kernel each launch uses (None: the
-        #: execution's own)
-        self.path_chooser = PathChooser() if self.solver.cpu_pipeline_auto else None
+        #: with ``solver.cpu_pipeline_auto`` on the pipelined execution: which step kernel
+        #: each launch uses (None: the execution's own)
+        self.path_chooser = (PathChooser() if self.solver.cpu_pipeline_auto
+                             and self.execution == "cpu-pipelined" else None)
         #: process breaking flags after every step (tests switch it off to split by hand)
         self.auto_break = True
         self.phase_s = {"broadphase": 0.0, "narrowphase": 0.0, "solve": 0.0,
@@ -747,7 +748,7 @@ class IceTank:
                 self.step()
             return
         pipe = ex == "cpu-pipelined"
-        chooser = self.path_chooser if pipe else None
+        chooser = self.path_chooser
         share = self._share()
         it = self.solver.iterations
         left = n_steps
