@@ -92,6 +92,11 @@ class ClosedLoop:
         self.tank = build_tank(sc, self.field, self.hull)
         self.period = sc.control.period
         self.t = 0.0
+        #: wall-clock seconds spent so far in the plant (the ice tank's ``advance``) and in the
+        #: control application (``update``): the run summary's ``wall_plant_s`` and
+        #: ``wall_control_s`` are this run's share of them
+        self.wall_plant = 0.0
+        self.wall_control = 0.0
         # The vessel starts on its setpoint at rest relative to {n}: it already moves with the
         # drift (as when station keeping is established before the run starts), so the run is
         # not dominated by a start-up transient. In {b}: nu_t = R(psi)^T eta_id_dot(0).
@@ -133,9 +138,13 @@ class ClosedLoop:
 
     def step(self):
         """One control period: returns ``(plant_result, control_output)``."""
+        t0 = time.perf_counter()
         res = self.tank.advance(self.period, tau_b=self.tau_b)  # Data = Step NIT(Actuation)
+        t1 = time.perf_counter()
         self.t = res.t
         out = self.app.update(res.t, res.eta_t, res.eta_t_dot, self.period)  # Step App(Data)
+        self.wall_plant += t1 - t0
+        self.wall_control += time.perf_counter() - t1
         self.tau_b = out.tau_b
         return res, out
 
@@ -163,6 +172,7 @@ class ClosedLoop:
         t_start = self.t
         bar = Progress(n * self.period, progress, desc=f"dp {sc.meta.name}", t_start=t_start)
         t_wall0 = time.perf_counter()
+        plant0, control0 = self.wall_plant, self.wall_control
         ckpt = Checkpointer(checkpoint, sc.run.checkpoint_interval)
 
         def partial():
@@ -211,6 +221,12 @@ class ClosedLoop:
         else:
             summary = {"realtime_factor": rtf}
         summary["wall_s"] = wall
+        # where the wall time went: the plant's periods, the control application, and the
+        # rest (logging, checkpoints, snapshots, progress)
+        summary["wall_plant_s"] = self.wall_plant - plant0
+        summary["wall_control_s"] = self.wall_control - control0
+        summary["wall_other_s"] = max(wall - summary["wall_plant_s"] - summary["wall_control_s"],
+                                      0.0)
         summary["floes_start"] = int(self.field.n_floes)
         summary["floes_end"] = int(arrays["floe_count"][-1]) if log.n else summary["floes_start"]
         summary["splits"] = int(np.nansum(arrays["splits"])) if log.n else 0

@@ -75,7 +75,8 @@ COMMANDS = ("tow", "openwater", "dp")
 DEFAULT_SEED_KEY = {"tow": "ice.seed", "dp": "ice.seed", "openwater": "sensors.seed"}
 _SPEC_KEYS = ("scenario", "command", "seeds", "seed_key", "set", "grid")
 #: summary entries that are timings, not results (excluded from bit-for-bit comparisons)
-TIMING_KEYS = ("realtime_factor", "wall_s")
+TIMING_KEYS = ("realtime_factor", "wall_s",
+               "wall_plant_s", "wall_control_s", "wall_other_s")
 
 
 # --------------------------------------------------------------------------------------------

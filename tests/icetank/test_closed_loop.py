@@ -155,6 +155,16 @@ def test_a_continued_run_shows_its_own_progress(capsys):
     # simulated seconds of this run per wall second of this run
     assert summary["realtime_factor"] == pytest.approx(1.0 / summary["wall_s"], rel=1e-6)
     assert "1.0/1.0 s sim" in capsys.readouterr().err
+    # the wall time split is this run's too: the plant, the control application and the rest
+    # (whatever is left, so the three add up to the wall time up to rounding), each counting
+    # this run's periods only (the loop's totals also hold the first run's)
+    split = [summary[k] for k in ("wall_plant_s", "wall_control_s", "wall_other_s")]
+    assert all(x >= 0.0 for x in split)
+    assert sum(split) == pytest.approx(summary["wall_s"], rel=1e-9)
+    assert 0.0 < summary["wall_plant_s"] <= summary["wall_s"]
+    assert 0.0 < summary["wall_control_s"] <= summary["wall_s"]
+    assert loop.wall_plant > summary["wall_plant_s"]
+    assert loop.wall_control > summary["wall_control_s"]
 
 
 def test_a_run_with_the_pipeline_choice_reports_its_launches_and_result():
