@@ -65,16 +65,14 @@ class PathChooser:
         self.last_check: dict[str, float] = {}
         self._seen: set[str] = set()
         self._since = 0
-        self._plan: deque = deque()
-        self._samples: dict[str, list[float]] = {p: [] for p in _PATHS}
-        self._start_check()
+        self._start_check()  # sets the plan (self._plan) and its samples (self._samples)
 
     def _start_check(self) -> None:
         plan = [(p, False) for p in _PATHS if p not in self._seen]
         for _ in range(self.pairs):
             plan += [(PIPELINED, True), (SERIAL, True)]
-        self._plan = deque(plan)
-        self._samples = {p: [] for p in _PATHS}
+        self._plan: deque = deque(plan)
+        self._samples: dict[str, list[float]] = {p: [] for p in _PATHS}
 
     def next_path(self) -> str:
         """The path of the next launch."""
