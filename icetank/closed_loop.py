@@ -173,7 +173,8 @@ class ClosedLoop:
         bar = Progress(n * self.period, progress, desc=f"dp {sc.meta.name}", t_start=t_start)
         t_wall0 = time.perf_counter()
         plant0, control0 = self.wall_plant, self.wall_control
-        ckpt = Checkpointer(checkpoint, sc.run.checkpoint_interval)
+        ckpt = Checkpointer(checkpoint, sc.run.checkpoint_interval,
+                             sc.run.checkpoint_wall_share)
 
         def partial():
             return make_dataset(log, sc, status="running", stopped_at=self.t, snapshots=snaps,

@@ -9,8 +9,10 @@ which the run stopped, so that a file explains itself.
 from __future__ import annotations
 
 import datetime as _dt
+import math
 import os
 import signal
+import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -272,7 +274,17 @@ class Checkpointer:
     Every ``interval`` simulated seconds :meth:`maybe_write` replaces the file atomically
     (:func:`write_netcdf`: a temporary file, then a rename) with the dataset built so far,
     with ``status = "running"``. If the process is killed (SIGKILL, power loss) the file holds
-    the run up to the last checkpoint: at most ``interval`` s of simulated time are lost.
+    the run up to the last checkpoint.
+
+    Each checkpoint rewrites the whole file, so a checkpoint costs more the longer the run
+    has gone: with a fixed interval their total cost would grow with the square of the run's
+    length. So a due checkpoint is also put off (and tried again at every later call) until
+    the wall time since the end of the last one is at least that one's cost (building the
+    dataset and writing it) divided by ``wall_share``: checkpoints then take at most about
+    ``wall_share`` of the wall time, and a killed run loses at most ``interval`` simulated
+    seconds or the last ``cost / wall_share`` wall seconds, whichever is more. The first
+    checkpoint's cost is not counted (it holds the netCDF library's one-time set-up), so the
+    second one is always on time.
 
     Parameters
     ----------
@@ -280,23 +292,49 @@ class Checkpointer:
         The results file (None: do nothing).
     interval : float
         Simulated seconds between checkpoints (0: none).
+    wall_share : float
+        In (0, 1]: the most of the wall time the checkpoints may take (1: every ``interval``
+        whatever they cost).
+    clock : callable
+        The wall clock (seconds; ``time.perf_counter``): tests pass their own.
     """
 
-    def __init__(self, path: str | Path | None, interval: float):
+    def __init__(self, path: str | Path | None, interval: float, wall_share: float = 1.0,
+                 clock=time.perf_counter):
+        if not 0.0 < wall_share <= 1.0:
+            raise ValueError(f"wall_share={wall_share!r}: must be in (0, 1]")
         self.path = None if path is None or interval <= 0 else Path(path)
         self.interval = float(interval)
+        self.wall_share = float(wall_share)
+        self.clock = clock
         self.next = self.interval
         self.count = 0
+        self.put_off = 0  # calls at which a due checkpoint was put off (wall_share)
+        self.cost = 0.0  # wall seconds all checkpoints took
+        self._last_cost = 0.0
+        self._last_end = -math.inf
 
     def due(self, t: float) -> bool:
         return self.path is not None and t >= self.next - 1e-9
 
     def maybe_write(self, t: float, build) -> bool:
-        """At a checkpoint time write ``build()`` (a Dataset); returns whether it wrote."""
+        """At a checkpoint time write ``build()`` (a Dataset), unless the last checkpoint was
+        too recent for its cost (``wall_share``); returns whether it wrote."""
         if not self.due(t):
+            return False
+        start = self.clock()
+        if self.wall_share < 1.0 and start - self._last_end < self._last_cost / self.wall_share:
+            self.put_off += 1
             return False
         with _interrupts_deferred():  # uncompressed: a checkpoint is rewritten soon
             write_netcdf(build(), self.path, compress=False)
+        end = self.clock()
+        # the first checkpoint's cost does not count towards the wait: it includes loading the
+        # netCDF library and xarray's first encoding (0.8 s on the quick start, against some
+        # 0.03 s for the next ones), which would put off the second one for minutes
+        self._last_cost = end - start if self.count > 0 else 0.0
+        self._last_end = end
+        self.cost += end - start
         while self.next <= t + 1e-9:
             self.next += self.interval
         self.count += 1

@@ -299,7 +299,14 @@ class Run:
     )
     checkpoint_interval: float = spec(
         10.0, "s", "rewrite the results file every this many simulated seconds while running "
-        "(a killed run loses at most this much; 0: only at the end)", lo=0.0, hi=1e6,
+        "(a killed run loses at most this much, see checkpoint_wall_share; 0: only at the "
+        "end)", lo=0.0, hi=1e6,
+    )
+    checkpoint_wall_share: float = spec(
+        0.01, "-", "the most of the wall time checkpoints may take: a due checkpoint waits "
+        "until the wall time since the last one is that one's cost divided by this (a killed "
+        "run then loses at most that many wall seconds; 1: every checkpoint_interval)",
+        lo=0.0, lo_open=True, hi=1.0,
     )
 
 

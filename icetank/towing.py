@@ -94,7 +94,7 @@ def run_towing(sc: Scenario, out: str | None = None, progress: bool = True,
     status, message, t = "complete", "", 0.0
     bar = Progress(n * period, progress, desc=f"tow {sc.meta.name}")
     out_path = (out or default_out(sc, "tow")) if write else None
-    ckpt = Checkpointer(out_path, sc.run.checkpoint_interval)
+    ckpt = Checkpointer(out_path, sc.run.checkpoint_interval, sc.run.checkpoint_wall_share)
 
     def partial():
         return make_dataset(log, sc, status="running", stopped_at=t, snapshots=snaps,

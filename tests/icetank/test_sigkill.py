@@ -17,6 +17,10 @@ from icetank.results import read_results
 from .conftest import DATA, ROOT, SMALL_DP, SMALL_TOW
 
 # The file must hold the run up to no more than run.checkpoint_interval (10 s) before the kill.
+# The checkpoints' wall-time share (run.checkpoint_wall_share, test_checkpoint_share.py) is set
+# to 1 here, so that the simulated interval alone decides: a checkpoint of this small run costs
+# a few hundredths of a second, and at the default share of 0.01 the second one would wait a
+# few wall seconds, longer than this whole run takes to reach the kill.
 # The progress bar gives a lower bound on the simulated time at the kill; the bar itself
 # lags by at most one display step (0.5 s simulated), hence the margin.
 INTERVAL = 10.0
@@ -63,7 +67,7 @@ def test_sigkill_leaves_the_run_up_to_the_last_checkpoint(tmp_path, command):
         cmd = [sys.executable, "-m", "icetank.cli", "dp", str(DATA / "case1.toml"),
                "--out", str(out), "--duration", str(total)]
         sets = SMALL_DP + ["drift.max_speed=0.05"]
-    for s in sets:
+    for s in sets + ["run.checkpoint_wall_share=1.0"]:
         cmd += ["--set", s]
     t_bar, ds = _kill_at(cmd, out, 25.0, total)
     assert ds.attrs["status"] == "running"  # written by a checkpoint, never finished
