@@ -228,6 +228,10 @@ class ClosedLoop:
         summary["wall_control_s"] = self.wall_control - control0
         summary["wall_other_s"] = max(wall - summary["wall_plant_s"] - summary["wall_control_s"],
                                       0.0)
+        # the results-file checkpoints written meanwhile and their wall time (part of the
+        # rest; run.checkpoint_wall_share)
+        summary["checkpoints"] = ckpt.count
+        summary["wall_checkpoint_s"] = ckpt.cost
         summary["floes_start"] = int(self.field.n_floes)
         summary["floes_end"] = int(arrays["floe_count"][-1]) if log.n else summary["floes_start"]
         summary["splits"] = int(np.nansum(arrays["splits"])) if log.n else 0

@@ -76,7 +76,9 @@ DEFAULT_SEED_KEY = {"tow": "ice.seed", "dp": "ice.seed", "openwater": "sensors.s
 _SPEC_KEYS = ("scenario", "command", "seeds", "seed_key", "set", "grid")
 #: summary entries that are timings, not results (excluded from bit-for-bit comparisons)
 TIMING_KEYS = ("realtime_factor", "wall_s",
-               "wall_plant_s", "wall_control_s", "wall_other_s")
+               "wall_plant_s", "wall_control_s", "wall_other_s",
+               # how many checkpoints fit the wall-time share depends on the wall clock
+               "checkpoints", "wall_checkpoint_s")
 
 
 # --------------------------------------------------------------------------------------------

@@ -99,3 +99,27 @@ def test_the_share_is_validated_with_its_key_and_range():
     assert "checkpoint_wall_share" in msg and "x.toml" in msg
     with pytest.raises(ValueError, match="wall_share"):
         Checkpointer(None, 10.0, 1.5)
+
+
+@pytest.mark.parametrize("share,interval,expected", [(0.01, 0.5, 2), (1.0, 0.25, 4)])
+def test_a_dp_run_reports_its_checkpoints(tmp_path, share, interval, expected):
+    """The DP summary (and the results file) count the checkpoints and their wall time. A
+    1 s run with a checkpoint every ``interval`` s: with a share of 1 every one is written;
+    with the default share the first two are always on time (the first one's cost, the
+    netCDF library's set-up, does not count), and the run ends with the second."""
+    from icetank.closed_loop import run_dp
+    from icetank.results import read_results
+    from icetank.scenario import load_scenario
+
+    from .conftest import DATA, SMALL_DP
+
+    sc = load_scenario(DATA / "case1.toml", [
+        *SMALL_DP, "run.duration=1.0", "run.snapshot_interval=0.5",
+        f"run.checkpoint_interval={interval}", f"run.checkpoint_wall_share={share}"])
+    out = tmp_path / "dp.nc"
+    summary, status = run_dp(sc, out=str(out), progress=False)
+    assert status == "complete"
+    assert summary["checkpoints"] == expected
+    # the checkpoints are part of the rest of the wall time (not the plant, not the control)
+    assert 0.0 < summary["wall_checkpoint_s"] <= summary["wall_other_s"]
+    assert read_results(out).attrs["summary_checkpoints"] == expected
