@@ -77,8 +77,10 @@ _SPEC_KEYS = ("scenario", "command", "seeds", "seed_key", "set", "grid")
 #: summary entries that are timings, not results (excluded from bit-for-bit comparisons)
 TIMING_KEYS = ("realtime_factor", "wall_s",
                "wall_plant_s", "wall_control_s", "wall_other_s",
-               # how many checkpoints fit the wall-time share depends on the wall clock
-               "checkpoints", "wall_checkpoint_s")
+               # how many checkpoints fit the wall-time share, and which step kernel the
+               # chooser (solver.cpu_pipeline_auto) ran, depend on the wall clock
+               "checkpoints", "wall_checkpoint_s", "pipelined_launches",
+               "one_thread_launches")
 
 
 # --------------------------------------------------------------------------------------------
