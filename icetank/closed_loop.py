@@ -230,8 +230,7 @@ class ClosedLoop:
                                       0.0)
         # the results-file checkpoints written meanwhile and their wall time (part of the
         # rest; run.checkpoint_wall_share)
-        summary["checkpoints"] = ckpt.count
-        summary["wall_checkpoint_s"] = ckpt.cost
+        summary.update(ckpt.summary())
         summary["floes_start"] = int(self.field.n_floes)
         summary["floes_end"] = int(arrays["floe_count"][-1]) if log.n else summary["floes_start"]
         summary["splits"] = int(np.nansum(arrays["splits"])) if log.n else 0

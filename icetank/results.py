@@ -9,7 +9,6 @@ which the run stopped, so that a file explains itself.
 from __future__ import annotations
 
 import datetime as _dt
-import math
 import os
 import signal
 import time
@@ -311,8 +310,12 @@ class Checkpointer:
         self.count = 0
         self.put_off = 0  # calls at which a due checkpoint was put off (wall_share)
         self.cost = 0.0  # wall seconds all checkpoints took
-        self._last_cost = 0.0
-        self._last_end = -math.inf
+        self._last_cost = 0.0  # the last checkpoint's cost (0 until the second one)
+        self._last_end = 0.0
+
+    def summary(self) -> dict:
+        """The run summary's checkpoint entries: how many were written and their wall time."""
+        return {"checkpoints": self.count, "wall_checkpoint_s": self.cost}
 
     def due(self, t: float) -> bool:
         return self.path is not None and t >= self.next - 1e-9

@@ -125,8 +125,7 @@ def run_towing(sc: Scenario, out: str | None = None, progress: bool = True,
     arrays = log.arrays()
     floes_end = int(arrays["floe_count"][-1]) if log.n else floes_start
     summary = towing_summary(arrays["tau_ice_b"], floes_start, floes_end, splits, rtf)
-    summary["checkpoints"] = ckpt.count  # results-file checkpoints written meanwhile
-    summary["wall_checkpoint_s"] = ckpt.cost
+    summary.update(ckpt.summary())  # the results-file checkpoints written meanwhile
     if status != "complete":
         summary["status"] = status
         summary["message"] = message
