@@ -13,6 +13,7 @@ launch and reports the launch's wall time with :meth:`PathChooser.record`.
 
 from __future__ import annotations
 
+import math
 import statistics
 from collections import deque
 
@@ -26,57 +27,99 @@ _PATHS = (PIPELINED, SERIAL)
 class PathChooser:
     """Which step kernel the next launch uses.
 
-    A *check* is a short plan of launches: first one untimed launch of each path not yet
-    launched (it compiles its kernel, or loads it from Taichi's cache), then ``pairs``
-    timed launches of each path, alternating. The medians of their wall times per step
-    decide: the other path is chosen if it was more than ``margin`` (a fraction) faster than
-    the chosen one. Then ``every`` launches run on the chosen path before the next check.
-    The first choice is the pipelined path.
+    Between two *checks* every launch runs on the chosen path, and the chooser keeps the
+    wall times per step of the last ``timed`` of them: the chosen path's reference. A check
+    then runs the other path: first untimed launches until they have taken ``settle_s`` of
+    wall time together (at least one launch; the first launch of a path also compiles its
+    kernel, or loads it from Taichi's cache), then ``timed`` timed launches. The other path
+    is chosen if the median of its timed launches per step was more than ``margin`` (a
+    fraction) below the median of the reference. Short launches settle for at most
+    ``settle_max`` launches. The first check has no reference yet: it
+    measures the pipelined path (the first choice) and then the one-thread path, each
+    settled and timed so.
+
+    Why settled launches: on the 2-core reference machine a one-thread launch that follows
+    pipelined launches ran about 1.25 times slower than in a run of one-thread launches,
+    for about a quarter of a second (some 12 launches of Case 2's late field; README "A
+    fourteenth round"). Checks that alternated the two paths launch by launch therefore
+    timed the one-thread path in that state and kept the pipeline where one thread was
+    faster.
+
+    A check that keeps the choice by a wide margin (the other path more than ``clear``
+    slower) doubles the number of launches to the next check, up to ``max_every``; any
+    other check sets it back to ``every``. A check costs about ``settle_s`` plus ``timed``
+    launches on the other path, and a clear difference is checked less often.
 
     Parameters
     ----------
     every : launches on the chosen path between two checks, >= 1 (default 200: 10 s of
         simulated time at a 0.05 s control period)
-    pairs : timed launches of each path per check, >= 1
+    timed : timed launches of the other path per check, and the chosen path's launches its
+        reference is taken from, >= 1
     margin : in [0, 0.5); how much faster (a fraction of the chosen path's time per step)
         the other path must be for a switch, so that noise does not flip the choice
+    settle_s : s, >= 0; untimed wall time on the other path before its timed launches
+    settle_max : >= 1; the most untimed launches a path settles for (short launches)
+    max_every : >= every; the most launches between two checks
+    clear : >= 0; a check whose other path was more than this fraction slower doubles the
+        launches to the next check
 
     Attributes
     ----------
     choice : the path that runs between checks, ``"pipelined"`` or ``"serial"``
     launches : launches per path so far
     switches : how many checks changed the choice
-    last_check : the medians (s per step) of the last check, per path
+    checks : how many checks have been decided
+    interval : launches from the end of the last check to the next one
+    last_check : the medians (s per step) the last check compared, per path
     """
 
-    def __init__(self, every: int = 200, pairs: int = 3, margin: float = 0.05):
-        if isinstance(every, bool) or not isinstance(every, int) or every < 1:
-            raise ValueError(f"every={every!r}: must be an integer >= 1")
-        if isinstance(pairs, bool) or not isinstance(pairs, int) or pairs < 1:
-            raise ValueError(f"pairs={pairs!r}: must be an integer >= 1")
+    def __init__(self, every: int = 200, timed: int = 3, margin: float = 0.05,
+                 settle_s: float = 0.3, max_every: int = 800, clear: float = 0.25,
+                 settle_max: int = 12):
+        for name, v, lo in (("every", every, 1), ("timed", timed, 1),
+                            ("settle_max", settle_max, 1)):
+            if isinstance(v, bool) or not isinstance(v, int) or v < lo:
+                raise ValueError(f"{name}={v!r}: must be an integer >= {lo}")
+        if isinstance(max_every, bool) or not isinstance(max_every, int) or max_every < every:
+            raise ValueError(f"max_every={max_every!r}: must be an integer >= every ({every})")
         if not 0.0 <= margin < 0.5:
             raise ValueError(f"margin={margin!r}: must be in [0, 0.5)")
+        if not (math.isfinite(settle_s) and settle_s >= 0.0):
+            raise ValueError(f"settle_s={settle_s!r}: must be a finite number >= 0")
+        if not (math.isfinite(clear) and clear >= 0.0):
+            raise ValueError(f"clear={clear!r}: must be a finite number >= 0")
         self.every = every
-        self.pairs = pairs
+        self.timed = timed
         self.margin = float(margin)
+        self.settle_s = float(settle_s)
+        self.settle_max = settle_max
+        self.max_every = max_every
+        self.clear = float(clear)
         self.choice = PIPELINED
         self.launches = {p: 0 for p in _PATHS}
         self.switches = 0
+        self.checks = 0
+        self.interval = every
         self.last_check: dict[str, float] = {}
-        self._seen: set[str] = set()
+        self._recent: deque = deque(maxlen=timed)  # the chosen path's s per step
         self._since = 0
-        self._start_check()  # sets the plan (self._plan) and its samples (self._samples)
+        self._start_check(list(_PATHS))  # the first check measures both paths
 
-    def _start_check(self) -> None:
-        plan = [(p, False) for p in _PATHS if p not in self._seen]
-        for _ in range(self.pairs):
-            plan += [(PIPELINED, True), (SERIAL, True)]
-        self._plan: deque = deque(plan)
+    def _start_check(self, paths: list[str]) -> None:
+        self._check: deque = deque(paths)  # the paths still to measure in this check
         self._samples: dict[str, list[float]] = {p: [] for p in _PATHS}
+        self._begin_path()
+
+    def _begin_path(self) -> None:
+        self._settled = 0.0  # untimed wall time on the path being measured
+        self._nsettle = 0  # and its untimed launches
+        self._settling = True
+        self._ntimed = 0
 
     def next_path(self) -> str:
         """The path of the next launch."""
-        return self._plan[0][0] if self._plan else self.choice
+        return self._check[0] if self._check else self.choice
 
     def record(self, path: str, seconds: float, steps: int) -> None:
         """Report a launch on ``path`` (which must be :meth:`next_path`'s answer) that took
@@ -84,25 +127,46 @@ class PathChooser:
         if path != self.next_path():
             raise ValueError(f"path={path!r}: the launch was to run on {self.next_path()!r}")
         self.launches[path] += 1
-        self._seen.add(path)
-        if self._plan:
-            _p, timed = self._plan.popleft()
-            if timed and steps > 0:
-                self._samples[path].append(seconds / steps)
-            if not self._plan:
-                self._decide()
+        if not self._check:
+            if steps > 0:
+                self._recent.append(seconds / steps)
+            self._since += 1
+            if self._since >= self.interval:
+                self._start_check([SERIAL if self.choice == PIPELINED else PIPELINED])
             return
-        self._since += 1
-        if self._since >= self.every:
-            self._start_check()
+        if self._settling:
+            self._settled += seconds
+            self._nsettle += 1
+            if self._settled >= self.settle_s or self._nsettle >= self.settle_max:
+                self._settling = False
+            return
+        if steps > 0:
+            self._samples[path].append(seconds / steps)
+        self._ntimed += 1
+        if self._ntimed >= self.timed:
+            self._check.popleft()
+            if self._check:
+                self._begin_path()
+            else:
+                self._decide()
 
     def _decide(self) -> None:
         self._since = 0
-        if not all(self._samples[p] for p in _PATHS):
-            return  # a check whose timed launches had no steps: keep the choice
-        med = {p: statistics.median(self._samples[p]) for p in _PATHS}
-        self.last_check = med
+        self.checks += 1
         other = SERIAL if self.choice == PIPELINED else PIPELINED
+        ref = self._samples[self.choice] or list(self._recent)
+        if not (ref and self._samples[other]):
+            self.interval = self.every
+            return  # a check whose launches had no steps: keep the choice
+        med = {self.choice: statistics.median(ref),
+               other: statistics.median(self._samples[other])}
+        self.last_check = med
         if med[other] < (1.0 - self.margin) * med[self.choice]:
             self.choice = other
             self.switches += 1
+            self._recent.clear()
+            self.interval = self.every
+        elif med[other] > (1.0 + self.clear) * med[self.choice]:
+            self.interval = min(2 * self.interval, self.max_every)
+        else:
+            self.interval = self.every

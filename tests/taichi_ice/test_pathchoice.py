@@ -18,64 +18,166 @@ def _drive(ch, cost, n):
     return used
 
 
-def test_a_check_warms_both_paths_then_times_them_alternately():
-    """The first launch of each path compiles its kernel, so it is not timed; then
-    ``pairs`` timed launches of each path, alternating, then ``every`` on the choice."""
-    ch = PathChooser(every=4, pairs=2, margin=0.05)
-    used = _drive(ch, {PIPELINED: 1.0, SERIAL: 1.0}, 6 + 4 + 4)
-    assert used[:6] == [PIPELINED, SERIAL, PIPELINED, SERIAL, PIPELINED, SERIAL]
-    assert used[6:10] == [PIPELINED] * 4  # equal times: the choice stays
-    # the next check has no warm-up launches (both paths have run)
-    assert used[10:14] == [PIPELINED, SERIAL, PIPELINED, SERIAL]
-    assert ch.launches == {PIPELINED: 9, SERIAL: 5}
-    assert ch.switches == 0
+class _Machine:
+    """A made-up 2-core machine with the reference machine's after-effect (README "A
+    fourteenth round"): a one-thread launch that starts within ``memory`` s of wall time
+    after a pipelined launch ended runs ``slow`` times slower than in a run of one-thread
+    launches."""
+
+    def __init__(self, pipe, one, slow=1.25, memory=0.25):
+        self.cost = {PIPELINED: pipe, SERIAL: one}
+        self.slow, self.memory = slow, memory
+        self.clock = 0.0
+        self.last_pipe_end = -1e9
+
+    def launch(self, path, steps=5):
+        t = self.cost[path] * steps
+        if path == SERIAL and self.clock - self.last_pipe_end < self.memory:
+            t *= self.slow
+        self.clock += t
+        if path == PIPELINED:
+            self.last_pipe_end = self.clock
+        return t
+
+    def run(self, ch, n):
+        """``n`` launches chosen by ``ch``; returns the paths and the wall time."""
+        used, t0 = [], self.clock
+        for _ in range(n):
+            p = ch.next_path()
+            used.append(p)
+            ch.record(p, self.launch(p), 5)
+        return used, self.clock - t0
+
+
+def test_the_first_check_settles_and_times_each_path():
+    """The first check: the pipelined path settled (untimed launches until ``settle_s`` of
+    wall time, at least one: its compilation) and timed, then the one-thread path the same
+    way; then ``every`` launches on the choice; later checks measure the other path only."""
+    ch = PathChooser(every=4, timed=2, margin=0.05, settle_s=12.0)  # 5 s per launch: 3 untimed
+    used = _drive(ch, {PIPELINED: 1.0, SERIAL: 1.0}, 5 + 5 + 4)
+    assert used[:10] == [PIPELINED] * 5 + [SERIAL] * 5
+    assert ch.checks == 1 and ch.choice == PIPELINED  # equal times: the choice stays
+    assert used[10:14] == [PIPELINED] * 4
+    used = _drive(ch, {PIPELINED: 1.0, SERIAL: 1.0}, 5 + 4)
+    assert used == [SERIAL] * 5 + [PIPELINED] * 4  # the other path only, settled
+    assert ch.launches == {PIPELINED: 13, SERIAL: 10}
+    assert ch.checks == 2 and ch.switches == 0
+    # short launches settle for settle_max launches at most
+    ch = PathChooser(every=4, timed=2, settle_s=100.0, settle_max=4)
+    used = _drive(ch, {PIPELINED: 1.0, SERIAL: 1.0}, 6 + 6)
+    assert used == [PIPELINED] * 6 + [SERIAL] * 6 and ch.checks == 1
+    # one slow launch is enough to settle: settle_s is wall time
+    ch = PathChooser(every=4, timed=2, settle_s=12.0)
+    ch.record(PIPELINED, 300.0, 5)  # compilation
+    assert ch.next_path() == PIPELINED
+    ch.record(PIPELINED, 5.0, 5)
+    ch.record(PIPELINED, 5.0, 5)
+    assert ch.next_path() == SERIAL
 
 
 def test_the_faster_path_is_chosen_and_a_change_is_followed():
-    ch = PathChooser(every=10, pairs=3, margin=0.05)
-    # the warm-up launches are slow (compilation) and must not count
+    ch = PathChooser(every=10, timed=3, margin=0.05, settle_s=0.0)
+    # the settling launches are slow (compilation) and must not count
     ch.record(PIPELINED, 500.0, 5)
-    ch.record(SERIAL, 300.0, 5)
     # the other core busy: the pipeline at 1.5 times one thread's time
-    used = _drive(ch, {PIPELINED: 1.5e-3, SERIAL: 1.0e-3}, 6 + 10)
-    assert used[6:] == [SERIAL] * 10
+    used = _drive(ch, {PIPELINED: 1.5e-3, SERIAL: 1.0e-3}, 3)
+    ch.record(SERIAL, 300.0, 5)
+    used = _drive(ch, {PIPELINED: 1.5e-3, SERIAL: 1.0e-3}, 3 + 10)
+    assert used == [SERIAL] * 13
     assert ch.choice == SERIAL and ch.switches == 1
     assert ch.last_check == pytest.approx({PIPELINED: 1.5e-3, SERIAL: 1.0e-3})
     # the core free again: the pipeline 1.6 times faster; the next check switches back
-    used = _drive(ch, {PIPELINED: 0.6e-3, SERIAL: 1.0e-3}, 6 + 10)
-    assert used[:6] == [PIPELINED, SERIAL] * 3
-    assert used[6:] == [PIPELINED] * 10
+    used = _drive(ch, {PIPELINED: 0.6e-3, SERIAL: 1.0e-3}, 4 + 10)
+    assert used == [PIPELINED] * 14
     assert ch.choice == PIPELINED and ch.switches == 2
+    assert ch.last_check == pytest.approx({PIPELINED: 0.6e-3, SERIAL: 1.0e-3})
+
+
+def test_settled_checks_see_past_the_after_effect_of_the_pipeline():
+    """The reason for settling: on a machine where one thread is 10 % faster in a run of its
+    own but 1.25 times slower for 0.25 s after a pipelined launch, checks that alternate the
+    paths launch by launch (settle_s = 0, one timed launch: what the chooser did before)
+    keep the pipeline; settled checks choose one thread and save wall time. And where the
+    pipeline is faster in its own run, it is kept either way."""
+    pipe, one = 20e-3 / 5, 18e-3 / 5  # s per step: 20 and 18 ms per launch of 5 steps
+
+    def wall(settle_s, timed, n=4000):
+        ch = PathChooser(every=200, timed=timed, settle_s=settle_s)
+        m = _Machine(pipe, one)
+        _used, w = m.run(ch, n)
+        return ch, w
+
+    # the old plan: 1 untimed + 3 alternating pairs; modelled as alternating timed launches
+    alt, w_alt = wall(0.0, 1)
+    assert alt.choice == PIPELINED  # fooled: one thread timed in its slow state
+    settled, w_settled = wall(0.3, 3)
+    assert settled.choice == SERIAL
+    assert settled.last_check[SERIAL] == pytest.approx(one)
+    # the checks cost under 3 % here (each: 0.3 s and 3 launches on the pipeline, 10 %
+    # slower, and the after-effect on the one-thread launches that follow); the fooled
+    # chooser's run is about 10 % slower than one thread alone
+    ideal = 4000 * 5 * one
+    assert w_settled < 1.03 * ideal
+    assert w_alt > 1.08 * ideal
+    # the pipeline faster in its own run (16 against 18 ms): it stays
+    ch = PathChooser(every=200, timed=3, settle_s=0.3)
+    m = _Machine(16e-3 / 5, one)
+    m.run(ch, 4000)
+    assert ch.choice == PIPELINED and ch.switches == 0
+
+
+def test_a_clear_difference_is_checked_less_often():
+    """A check whose other path is more than ``clear`` slower doubles the launches to the
+    next one, up to ``max_every``; a close check sets them back to ``every``."""
+    ch = PathChooser(every=10, timed=2, settle_s=0.0, max_every=40, clear=0.25)
+    # a path's first launch settles it (at least one untimed launch), then 2 timed ones
+    _drive(ch, {PIPELINED: 1.0, SERIAL: 2.0}, 3 + 3)
+    assert ch.checks == 1 and ch.interval == 20
+    _drive(ch, {PIPELINED: 1.0, SERIAL: 2.0}, 20 + 3)
+    assert ch.checks == 2 and ch.interval == 40
+    _drive(ch, {PIPELINED: 1.0, SERIAL: 2.0}, 40 + 3)
+    assert ch.checks == 3 and ch.interval == 40  # capped
+    _drive(ch, {PIPELINED: 1.0, SERIAL: 1.1}, 40 + 3)  # close: back to every
+    assert ch.checks == 4 and ch.interval == 10 and ch.choice == PIPELINED
 
 
 def test_a_difference_within_the_margin_keeps_the_choice():
     """Noise of a few per cent must not flip the choice: 4 % faster is within a 5 %
     margin, 6 % is not."""
-    ch = PathChooser(every=5, pairs=3, margin=0.05)
+    ch = PathChooser(every=5, timed=3, margin=0.05, settle_s=0.0)
     _drive(ch, {PIPELINED: 1.0, SERIAL: 0.96}, 8)
     assert ch.choice == PIPELINED
-    ch = PathChooser(every=5, pairs=3, margin=0.05)
+    ch = PathChooser(every=5, timed=3, margin=0.05, settle_s=0.0)
     _drive(ch, {PIPELINED: 1.0, SERIAL: 0.94}, 8)
     assert ch.choice == SERIAL
 
 
 def test_the_median_ignores_one_slow_launch():
-    ch = PathChooser(every=5, pairs=3, margin=0.05)
-    ch.record(PIPELINED, 1.0, 5)
-    ch.record(SERIAL, 1.0, 5)
-    for tp, ts in ((0.6, 1.0), (9.0, 1.0), (0.6, 1.0)):  # one pipelined launch descheduled
+    ch = PathChooser(every=5, timed=3, margin=0.05, settle_s=0.0)
+    ch.record(PIPELINED, 1.0, 5)  # settling
+    for tp in (0.6, 9.0, 0.6):  # one pipelined launch descheduled
         ch.record(PIPELINED, tp, 1)
+    ch.record(SERIAL, 1.0, 5)  # settling
+    for ts in (1.0, 1.0, 1.0):
         ch.record(SERIAL, ts, 1)
-    assert ch.choice == PIPELINED
+    assert ch.checks == 1 and ch.choice == PIPELINED
 
 
 def test_chooser_input_is_checked():
     with pytest.raises(ValueError, match="every"):
         PathChooser(every=0)
-    with pytest.raises(ValueError, match="pairs"):
-        PathChooser(pairs=True)
+    with pytest.raises(ValueError, match="timed"):
+        PathChooser(timed=True)
     with pytest.raises(ValueError, match="margin"):
         PathChooser(margin=0.5)
+    with pytest.raises(ValueError, match="settle_s"):
+        PathChooser(settle_s=float("nan"))
+    with pytest.raises(ValueError, match="max_every"):
+        PathChooser(every=200, max_every=100)
+    with pytest.raises(ValueError, match="clear"):
+        PathChooser(clear=-0.1)
+    with pytest.raises(ValueError, match="settle_max"):
+        PathChooser(settle_max=0)
     ch = PathChooser()
     with pytest.raises(ValueError, match="'serial'.*'pipelined'"):
         ch.record(SERIAL, 1.0, 5)
@@ -105,7 +207,7 @@ def test_a_tank_switching_paths_between_launches_equals_the_one_thread_run():
                        solver=SolverParams(cpu_pipeline=auto, cpu_pipeline_auto=auto))
         if auto:
             assert isinstance(tank.path_chooser, PathChooser)
-            tank.path_chooser = PathChooser(every=3, pairs=1)
+            tank.path_chooser = PathChooser(every=3, timed=1, settle_s=0.0)
         tank.reset_vessel(eta, [0.3, 0.0, 0.0], mode="dp")
         loads = np.array([tank.advance(0.05, tau_b=[2.0e3, 0.0, 5.0e2]).tau_ice_b
                           for _ in range(40)])
