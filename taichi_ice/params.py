@@ -234,7 +234,7 @@ class SolverParams:
         Ignored with ``cpu_parallel`` and on the GPU
     cpu_pipeline_auto : bool; with ``cpu_pipeline``, time both paths now and then while the
         run goes and run the faster one (:class:`taichi_ice.pathchoice.PathChooser`: every
-        200 to 800 launches, the other path settled for 0.3 s and timed 3 times against the
+        200 to 1 600 launches, the other path settled for 0.5 s and timed 3 times against the
         chosen path's last 3 launches). The results are the same bit for bit; the
         one-thread kernel is compiled too (minutes, once). For machines whose second core
         may be busy, and for fields whose grid walk is most of the step

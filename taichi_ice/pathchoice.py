@@ -40,15 +40,18 @@ class PathChooser:
 
     Why settled launches: on the 2-core reference machine a one-thread launch that follows
     pipelined launches ran about 1.25 times slower than in a run of one-thread launches,
-    for about a quarter of a second (some 12 launches of Case 2's late field; README "A
-    fourteenth round"). Checks that alternated the two paths launch by launch therefore
-    timed the one-thread path in that state and kept the pipeline where one thread was
-    faster.
+    for about a quarter of a second, fading out over some 15 launches of Case 2's late
+    field (README "A fourteenth round"). Checks that alternated the two paths launch by
+    launch therefore timed the one-thread path in that state and kept the pipeline where
+    one thread was faster; 12 settling launches were still too few there.
 
     A check that keeps the choice by a wide margin (the other path more than ``clear``
     slower) doubles the number of launches to the next check, up to ``max_every``; any
     other check sets it back to ``every``. A check costs about ``settle_s`` plus ``timed``
-    launches on the other path, and a clear difference is checked less often.
+    launches on the other path, and a clear difference is checked less often. The price:
+    a clear choice is looked at again only after up to ``max_every`` launches (80 s of
+    simulated time at Case 2's control period), so a job that starts on the second core
+    meanwhile slows the pipeline that long.
 
     Parameters
     ----------
@@ -75,8 +78,8 @@ class PathChooser:
     """
 
     def __init__(self, every: int = 200, timed: int = 3, margin: float = 0.05,
-                 settle_s: float = 0.3, max_every: int = 800, clear: float = 0.25,
-                 settle_max: int = 12):
+                 settle_s: float = 0.5, max_every: int = 1600, clear: float = 0.25,
+                 settle_max: int = 40):
         for name, v, lo in (("every", every, 1), ("timed", timed, 1),
                             ("settle_max", settle_max, 1)):
             if isinstance(v, bool) or not isinstance(v, int) or v < lo:

@@ -175,7 +175,7 @@ def test_a_run_with_the_pipeline_choice_reports_its_launches_and_result():
 
     if taichi_ice.runtime.cpu_threads() < 2:
         pytest.skip("the pipelined step needs two threads in Taichi's pool")
-    base = SMALL_DP + ["run.duration=2.0"]
+    base = SMALL_DP + ["run.duration=2.5"]
     runs = {}
     for auto in (False, True):
         extra = ["solver.cpu_pipeline=true", "solver.cpu_pipeline_auto=true"] if auto else []
@@ -187,9 +187,9 @@ def test_a_run_with_the_pipeline_choice_reports_its_launches_and_result():
     (ds0, sum0, _), (ds1, sum1, _) = runs[False], runs[True]
     assert "pipelined_launches" not in sum0
     n_periods = ds1.sizes["time"]
-    assert sum1["pipelined_launches"] + sum1["one_thread_launches"] == n_periods == 40
-    # the first check runs the one-thread kernel: after at most 12 + 3 pipelined launches,
-    # at least one untimed and 3 timed ones
+    assert sum1["pipelined_launches"] + sum1["one_thread_launches"] == n_periods == 50
+    # the first check runs the one-thread kernel: after at most 40 + 3 pipelined launches
+    # (settling, timed), at least one untimed and 3 timed ones
     assert sum1["one_thread_launches"] >= 4
     assert ds1.attrs["summary_pipelined_launches"] == sum1["pipelined_launches"]
     for k in ds0.data_vars:
