@@ -38,7 +38,7 @@ class PathChooser:
     measures the pipelined path (the first choice) and then the one-thread path, each
     settled and timed so.
 
-    Why settled launches: on the 2-core reference machine a one-thread launch that follows
+    Why settled launches: on one of this project's 2-core machines a one-thread launch that follows
     pipelined launches ran about 1.25 times slower than in a run of one-thread launches,
     for about a quarter of a second, fading out over some 15 launches of Case 2's late
     field (README "A fourteenth round"). Checks that alternated the two paths launch by
@@ -117,8 +117,16 @@ class PathChooser:
     def _begin_path(self) -> None:
         self._settled = 0.0  # untimed wall time on the path being measured
         self._nsettle = 0  # and its untimed launches
-        self._settling = True
         self._ntimed = 0
+
+    def _other(self) -> str:
+        return SERIAL if self.choice == PIPELINED else PIPELINED
+
+    def _settling(self) -> bool:
+        """Whether the path being measured still settles: at least one untimed launch, then
+        until ``settle_s`` of wall time or ``settle_max`` launches."""
+        return self._nsettle == 0 or (self._settled < self.settle_s
+                                      and self._nsettle < self.settle_max)
 
     def next_path(self) -> str:
         """The path of the next launch."""
@@ -135,13 +143,11 @@ class PathChooser:
                 self._recent.append(seconds / steps)
             self._since += 1
             if self._since >= self.interval:
-                self._start_check([SERIAL if self.choice == PIPELINED else PIPELINED])
+                self._start_check([self._other()])
             return
-        if self._settling:
+        if self._settling():
             self._settled += seconds
             self._nsettle += 1
-            if self._settled >= self.settle_s or self._nsettle >= self.settle_max:
-                self._settling = False
             return
         if steps > 0:
             self._samples[path].append(seconds / steps)
@@ -156,7 +162,7 @@ class PathChooser:
     def _decide(self) -> None:
         self._since = 0
         self.checks += 1
-        other = SERIAL if self.choice == PIPELINED else PIPELINED
+        other = self._other()
         ref = self._samples[self.choice] or list(self._recent)
         if not (ref and self._samples[other]):
             self.interval = self.every
