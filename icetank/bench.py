@@ -51,6 +51,11 @@ def run_peer(n_floes: int, seconds: float, stir: float = 0.0) -> dict:
     return out
 
 
+def _scheme(args) -> str:
+    """``--scheme`` (the contact solve's passes; absent from older callers' namespaces)."""
+    return getattr(args, "scheme", None) or "jacobi"
+
+
 def run_bench_cli(args) -> dict:
     """Timed runs (no profiling), then one short profiled run for the split by phase."""
     from taichi_ice.bench import run_bench
@@ -62,7 +67,8 @@ def run_bench_cli(args) -> dict:
     pipe = getattr(args, "pipeline", None)
     runs = [run_bench(args.floes, args.seconds, dt=args.dt, arch=args.arch,
                       precision=precision, iterations=args.iterations, cpu_parallel=par,
-                      stir=args.stir, tolerance=args.tolerance, pipeline=pipe)
+                      stir=args.stir, tolerance=args.tolerance, pipeline=pipe,
+                      scheme=_scheme(args))
             for _ in range(max(1, args.repeat))]
     rtfs = [r["realtime_factor"] for r in runs]
     out = dict(runs[0])
@@ -72,7 +78,7 @@ def run_bench_cli(args) -> dict:
     prof = run_bench(args.floes, min(args.seconds, 1.0), dt=args.dt, arch=args.arch,
                      precision=precision, iterations=args.iterations, profile=True,
                      cpu_parallel=par, stir=args.stir, tolerance=args.tolerance,
-                     pipeline=pipe)
+                     pipeline=pipe, scheme=_scheme(args))
     out["phase_ms_per_step"] = prof["phase_ms_per_step"]
     out["profiled_realtime_factor"] = prof["realtime_factor"]
     if args.peer:
@@ -87,6 +93,7 @@ def format_bench(out: dict) -> str:
     """The human-readable lines of ``icetank bench``."""
     stir = f" stirred at {out['stir']:g} m/s," if out.get("stir") else ""
     tol = f", tolerance={out['tolerance']:g} m/s" if out.get("tolerance") else ""
+    tol += f", {out['scheme']}" if out.get("scheme", "jacobi") != "jacobi" else ""
     lines = [f"realtime_factor={out['realtime_factor']:.3f} floes={out['floes']}",
              f"dt={out['dt']} s, iterations={out['iterations']}{tol}, {out['execution']}/"
              f"{out['precision']},{stir}"
@@ -124,7 +131,7 @@ def run_sweep_cli(args, sizes: list[int]) -> dict:
     for n in sizes:
         runs = [run_bench(n, args.seconds, dt=args.dt, arch=args.arch, precision=precision,
                           iterations=args.iterations, cpu_parallel=par, stir=args.stir,
-                          tolerance=args.tolerance, pipeline=pipe)
+                          tolerance=args.tolerance, pipeline=pipe, scheme=_scheme(args))
                 for _ in range(max(1, args.repeat))]
         rows.append(dict(floes=runs[0]["floes"], requested=n,
                          realtime_factor=statistics.median(r["realtime_factor"] for r in runs),
@@ -136,12 +143,14 @@ def run_sweep_cli(args, sizes: list[int]) -> dict:
     c = [r["ns_per_floe_step"] for r in rows]
     return dict(sweep=rows, spread=max(c) / min(c), growth=c[-1] / c[0], dt=args.dt,
                 iterations=args.iterations, tolerance=args.tolerance,
-                precision=precision, execution=rows[0]["execution"], stir=args.stir)
+                scheme=_scheme(args), precision=precision, execution=rows[0]["execution"],
+                stir=args.stir)
 
 
 def format_sweep(out: dict) -> str:
     stir = f", stirred at {out['stir']} m/s" if out.get("stir") else ""
     stir += f", tolerance={out['tolerance']:g} m/s" if out.get("tolerance") else ""
+    stir += f", {out['scheme']}" if out.get("scheme", "jacobi") != "jacobi" else ""
     lines = [f"cost per floe-step, {out['execution']}/{out['precision']}, dt={out['dt']} s, "
              f"iterations={out['iterations']}{stir} (median of {out['sweep'][0]['runs']} "
              "each):"]

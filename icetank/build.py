@@ -158,7 +158,7 @@ def tank_params(sc: Scenario) -> dict:
         ),
         vessel=tic.VesselParams(mass=tuple(sc.vessel.mass), damping=tuple(sc.vessel.damping)),
         solver=tic.SolverParams(dt=sc.solver.dt, iterations=sc.solver.iterations,
-                                tolerance=sc.solver.tolerance,
+                                tolerance=sc.solver.tolerance, scheme=sc.solver.scheme,
                                 capacity_factor=sc.solver.capacity_factor,
                                 cpu_parallel=sc.solver.cpu_parallel,
                                 cpu_pipeline=sc.solver.cpu_pipeline,

@@ -152,9 +152,14 @@ def cmd_bench(args) -> int:
     from taichi_ice import SolverParams
 
     try:  # the solver's own checks, before any kernel runs
-        SolverParams(dt=args.dt, iterations=args.iterations, tolerance=args.tolerance)
+        SolverParams(dt=args.dt, iterations=args.iterations, tolerance=args.tolerance,
+                     scheme=args.scheme, cpu_parallel=bool(args.cpu_parallel))
+        if args.scheme == "gauss-seidel" and args.arch == "gpu":
+            raise ValueError("solver.scheme='gauss-seidel' on the GPU: the Gauss-Seidel "
+                             "passes need the one-thread or pipelined CPU path")
     except ValueError as e:
-        raise ScenarioError([f"bench: {e} (--dt, --iterations, --tolerance)"]) from None
+        raise ScenarioError([f"bench: {e} (--dt, --iterations, --tolerance, --scheme, "
+                             "--cpu-parallel, --arch)"]) from None
     if args.sweep:
         from icetank.bench import format_sweep, run_sweep_cli
 
@@ -353,6 +358,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tolerance", type=float, default=0.0, metavar="M_S",
                    help="contact solver velocity tolerance (solver.tolerance, m/s, [0, 0.01]; "
                         "default 0: exact)")
+    p.add_argument("--scheme", choices=("jacobi", "gauss-seidel"), default="jacobi",
+                   help="the contact solve's passes (solver.scheme; default jacobi); "
+                        "gauss-seidel: the one-thread or pipelined CPU path only")
     p.add_argument("--repeat", type=int, default=1, help="timed repetitions; the median is shown")
     p.add_argument("--peer", action="store_true",
                    help="also run the pymunk peer scene (needs pymunk) and print the ratio")

@@ -245,6 +245,11 @@ class Solver:
         0.0, "m/s", "contact solver velocity tolerance: a floe-floe or floe-wall contact whose "
         "velocity error is below it keeps its impulses for the pass (0: exact; the vessel's "
         "contacts are always exact)", lo=0.0, hi=0.01)
+    scheme: str = spec(
+        "jacobi", doc="the contact solve's passes: 'jacobi' (mass splitting; every path, GPU "
+        "included) or 'gauss-seidel' (projected Gauss-Seidel: fewer passes for the same "
+        "accuracy; the one-thread and pipelined CPU paths only)",
+        choices=("jacobi", "gauss-seidel"))
     arch: str = spec("cpu", doc="Taichi backend", choices=("cpu", "gpu"))
     precision: str = spec("f64", doc="floating-point precision", choices=("f32", "f64"))
     capacity_factor: float = spec(
@@ -703,6 +708,14 @@ def _cross_checks(sc: Scenario, probs: _Problems) -> None:
                 f"dynamic coefficient {fr.dynamic} exceeds static {fr.static}: allowed "
                 "0 <= dynamic <= static",
             )
+    if sc.solver.scheme == "gauss-seidel":
+        for key, bad, shown in (("solver.cpu_parallel", sc.solver.cpu_parallel, "true"),
+                                ("solver.arch", sc.solver.arch == "gpu", "'gpu'")):
+            if bad:
+                probs.add(key, f"value {shown} does not go "
+                          "with solver.scheme = 'gauss-seidel', which needs the one-thread or "
+                          "pipelined CPU path (allowed: cpu_parallel = false and arch = "
+                          "'cpu', or scheme = 'jacobi')")
     n_steps = sc.control.period / sc.solver.dt
     if abs(n_steps - round(n_steps)) > 1e-6 or round(n_steps) < 1:
         probs.add(

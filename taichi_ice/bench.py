@@ -42,9 +42,9 @@ def remove_overlapping_floes(field, polygon_t: np.ndarray, margin: float = 0.0):
 
 def bench_scene(n_floes: int, *, dt: float = 0.01, iterations: int = 10, seed: int = 0,
                 breaking: bool = False, cpu_parallel: bool = False, tolerance: float = 0.0,
-                pipeline: bool | None = None):
+                pipeline: bool | None = None, scheme: str = "jacobi"):
     """Build the standard bench tank (requires :func:`taichi_ice.init` first). ``pipeline``:
-    ``solver.cpu_pipeline`` (None: the solver's default)."""
+    ``solver.cpu_pipeline`` (None: the solver's default); ``scheme``: ``solver.scheme``."""
     from .field import standard_bench_field
     from .hull import drillship_hull
     from .params import FrictionParams, SolverParams, TankParams
@@ -58,6 +58,7 @@ def bench_scene(n_floes: int, *, dt: float = 0.01, iterations: int = 10, seed: i
     tank = IceTank(field, hull, tank=TankParams(75.0, 18.0, 2.5), friction=FrictionParams(),
                    solver=SolverParams(dt=dt, iterations=iterations, breaking=breaking,
                                        cpu_parallel=cpu_parallel, tolerance=tolerance,
+                                       scheme=scheme,
                                        **({} if pipeline is None
                                           else dict(cpu_pipeline=bool(pipeline)))))
     tank.reset_vessel(HULL_START_T, (TOW_SPEED, 0.0, 0.0), mode="towing")
@@ -67,7 +68,8 @@ def bench_scene(n_floes: int, *, dt: float = 0.01, iterations: int = 10, seed: i
 def run_bench(n_floes: int, seconds: float = 5.0, dt: float = 0.01, arch: str = "cpu",
               precision: str = "f64", iterations: int = 10, warmup_steps: int = 20,
               profile: bool = False, seed: int = 0, cpu_parallel: bool = False,
-              stir: float = 0.0, tolerance: float = 0.0, pipeline: bool | None = None) -> dict:
+              stir: float = 0.0, tolerance: float = 0.0, pipeline: bool | None = None,
+              scheme: str = "jacobi") -> dict:
     """Time the standard scene.
 
     ``stir`` (m/s, >= 0) gives every floe a random velocity before the warm-up (each
@@ -75,7 +77,7 @@ def run_bench(n_floes: int, seconds: float = 5.0, dt: float = 0.01, arch: str = 
     that the whole field moves and collides instead of resting ahead of the hull: the cost of
     a field with no still floes. ``tolerance``: the contact solve's velocity tolerance
     (``solver.tolerance``, m/s; 0: exact). ``pipeline``: ``solver.cpu_pipeline`` (None: the
-    solver's default).
+    solver's default). ``scheme``: the contact solve's passes (``solver.scheme``).
 
     Returns
     -------
@@ -92,7 +94,8 @@ def run_bench(n_floes: int, seconds: float = 5.0, dt: float = 0.01, arch: str = 
     if not stir >= 0.0:
         raise ValueError(f"stir={stir!r}: must be >= 0 m/s")
     tank = bench_scene(n_floes, dt=dt, iterations=iterations, seed=seed,
-                       cpu_parallel=cpu_parallel, tolerance=tolerance, pipeline=pipeline)
+                       cpu_parallel=cpu_parallel, tolerance=tolerance, pipeline=pipeline,
+                       scheme=scheme)
     if stir > 0.0:
         rng = np.random.default_rng(seed + 1)
         n = tank.n_floes
@@ -125,6 +128,7 @@ def run_bench(n_floes: int, seconds: float = 5.0, dt: float = 0.01, arch: str = 
         precision=precision,
         iterations=iterations,
         tolerance=tolerance,
+        scheme=scheme,
         stir=stir,
         max_penetration=res.max_penetration,
         tau_ice_b=res.tau_ice_b.tolist(),

@@ -189,6 +189,10 @@ class VesselParams:
         object.__setattr__(self, "damping", tuple(float(x) for x in d))
 
 
+#: the contact solve's schemes (``solver.scheme``)
+SOLVER_SCHEMES = ("jacobi", "gauss-seidel")
+
+
 @dataclass(frozen=True)
 class SolverParams:
     """Contact solver settings.
@@ -207,6 +211,15 @@ class SolverParams:
         solved exactly. Measured in Case 2 over ten sensor seeds (README, "An eighth
         round"): 1e-4 leaves the DP errors alone and lowers the mean sway ice load by about
         4 % (two standard errors)
+    scheme : the contact solve's passes, ``"jacobi"`` (default) or ``"gauss-seidel"``.
+        Jacobi: every contact of a pass sees the bodies as the previous pass left them, with
+        each body's mass split among its contacts; it runs on every path (threaded CPU, GPU)
+        with the same results. Gauss-Seidel (projected Gauss-Seidel): every contact sees the
+        updates of the contacts before it in the pass, with the bodies' full masses; it
+        converges in fewer passes (README, "A fifteenth round": in Case 2's packed field 5
+        Gauss-Seidel passes leave less error in the hull load than 10 Jacobi ones) and
+        runs on the one-thread and pipelined CPU paths only (bit-identical between them);
+        ``cpu_parallel`` and the GPU refuse it
     capacity_factor : floe capacity = ceil(capacity_factor * N0), [1, 16]
     max_contacts_per_floe : contact slots owned by one floe, [4, 128]
     contact_margin : m, [0, 1]; speculative contact distance
@@ -250,6 +263,7 @@ class SolverParams:
     dt: float = 0.01
     iterations: int = 10
     tolerance: float = 0.0
+    scheme: str = "jacobi"
     capacity_factor: float = 2.0
     max_contacts_per_floe: int = 32
     contact_margin: float = 0.002
@@ -276,6 +290,9 @@ class SolverParams:
             raise ValueError(f"solver.iterations={self.iterations!r}: must be an integer")
         _check("solver.iterations", self.iterations, 1, 200)
         _check("solver.tolerance", self.tolerance, 0.0, 0.01)
+        if self.scheme not in SOLVER_SCHEMES:
+            raise ValueError(f"solver.scheme={self.scheme!r}: allowed "
+                             + " or ".join(repr(s) for s in SOLVER_SCHEMES))
         _check("solver.capacity_factor", self.capacity_factor, 1.0, 16.0)
         _check("solver.max_contacts_per_floe", self.max_contacts_per_floe, 4, 128)
         _check("solver.contact_margin", self.contact_margin, 0.0, 1.0)
@@ -290,6 +307,10 @@ class SolverParams:
             raise ValueError(f"solver.cpu_parallel={self.cpu_parallel!r}: must be true or "
                              "false")
         object.__setattr__(self, "cpu_parallel", bool(self.cpu_parallel))
+        if self.scheme == "gauss-seidel" and self.cpu_parallel:
+            raise ValueError("solver.scheme='gauss-seidel' with solver.cpu_parallel=true: the "
+                             "Gauss-Seidel passes need the one-thread or pipelined CPU path "
+                             "(set cpu_parallel = false, or scheme = 'jacobi')")
         if not isinstance(self.cpu_pipeline, (bool, np.bool_)):
             raise ValueError(f"solver.cpu_pipeline={self.cpu_pipeline!r}: must be true or "
                              "false")

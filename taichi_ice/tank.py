@@ -267,6 +267,10 @@ class IceTank:
                                else field.thickness)
         self.draft = self.thickness * self.ice.density / self.water.density
         S = self.solver
+        if S.scheme == "gauss-seidel" and runtime.arch() == "gpu":
+            raise ValueError("solver.scheme='gauss-seidel' on the GPU: the Gauss-Seidel passes "
+                             "need the one-thread or pipelined CPU path (scheme = 'jacobi' "
+                             "runs on the GPU)")
         #: most live floes (breaking stops here): capacity_factor * N0, in powers of two
         self.max_floes = _bucket(int(math.ceil(S.capacity_factor * n0)))
         cap = max(self.max_floes, POOL_MIN_CAPACITY)  # field rows (body ``cap`` is the hull)
@@ -411,6 +415,8 @@ class IceTank:
         m.gi[K.HAS_HULL] = 1 if self.has_hull else 0
         m.gi[K.SKIP_STILL] = 1
         m.gi[K.VERTICAL] = 1 if S.vertical else 0
+        # Gauss-Seidel passes work in the buffer the integration reads (see layout)
+        m.gi[K.GAUSS_SEIDEL] = (1 + (S.iterations + 1) % 2) if S.scheme == "gauss-seidel" else 0
         K.k_mobilities(m, n0)  # from the inverse masses and gi[VERTICAL] above
         # ---- fill the state ----
         NB = cap + 1

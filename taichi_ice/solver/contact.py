@@ -1,4 +1,5 @@
-"""Phase: contact solve (velocity level, nonsmooth, Jacobi with mass splitting), in 3-D.
+"""Phase: contact solve (velocity level, nonsmooth; Jacobi with mass splitting, or projected
+Gauss-Seidel), in 3-D.
 
 Reads: the contact units ``s.ul`` and records ``s.cf`` (narrow phase), the body blocks
 ``s.bk`` (predicted velocities and mobilities) and the impulse totals of the read buffer of
@@ -32,9 +33,25 @@ The physics of one contact (:func:`solve_unit`)
   impact can rebound by up to it; a contact met at less than it is held by the split
   impulse alone). The vessel's contacts are always solved exactly.
 
-Every body's mass is divided among its contacts (Tonge et al. 2012), which makes the Jacobi
-iteration convergent; the passes read one buffer and write the other, and all sums are int64
-fixed point, so the result does not depend on the order of the threads.
+Two schemes (``solver.scheme``, ``m.gi[GAUSS_SEIDEL]``):
+
+* **Jacobi** (the default): every body's mass is divided among its contacts (Tonge et al.
+  2012), which makes the Jacobi iteration convergent; the passes read one buffer and write
+  the other, and all sums are int64 fixed point, so the result does not depend on the order
+  of the threads (the threaded path, the GPU).
+* **Gauss-Seidel** (projected Gauss-Seidel, "sequential impulses"): each unit reads its
+  bodies' totals as the units before it in the pass order left them and adds its own
+  increments into the same buffer at once; every body's full mass is in every contact (no
+  splitting). The pass order is the one the one-thread schedule (:func:`solve_all`) and
+  the pipelined one (:func:`sched_shared`) already keep for Jacobi: pass ``it`` solves a
+  block only after pass ``it - 1`` has solved every block sharing a body with it, and one
+  pass is never solved by two threads at once. So each unit sees exactly the updates of
+  the pass-by-pass sequential order (passes one after the other, units in list order),
+  and the one-thread and pipelined steps agree bit for bit (tested). A
+  parallel loop over the units cannot keep that order: the threaded CPU path and the GPU
+  refuse the scheme (:class:`taichi_ice.IceTank`). A pass carries information across the
+  whole contact network instead of one contact deep, so fewer passes reach the same
+  accuracy (README, "A fifteenth round").
 """
 
 import taichi as ti
@@ -59,6 +76,7 @@ from .layout import (
     FBZ,
     FR,
     FRONT_STRIDE,
+    GAUSS_SEIDEL,
     KN,
     KT,
     KT2,
@@ -242,8 +260,10 @@ def update_unit(m: ti.template(), s: ti.template(), a, b, c, two, first, it, wr,
     previous pass and of this one, of all the unit's points, are added to each body's totals
     in buffer ``wr`` in one go (fixed point; that buffer holds the totals of two passes ago),
     and a unit that changed an impulse marks both bodies in ``s.moved`` (:func:`solve_pass`).
-    One inlined copy serves both kinds of unit (compile time). Returns whether an impulse
-    changed."""
+    With Gauss-Seidel passes (``m.gi[GAUSS_SEIDEL]``) the read and the write buffer are one,
+    the velocities are those the units before this one left, and only this pass's
+    increments are added. One inlined copy serves both kinds of unit (compile time).
+    Returns whether an impulse changed."""
     rec1, n1, an1, bn1, fa, fb, t1, t2, kn1, kt, kt2 = contact_rows(m, s, a, b, c, first)
     imp1 = s.ci[c]
     ln1, dln1, lp1, dlp1 = normal_and_split(m, rec1, imp1, n1, an1, bn1, kn1, va, wa, vpa, wpa,
@@ -309,17 +329,28 @@ def update_unit(m: ti.template(), s: ti.template(), a, b, c, two, first, it, wr,
         s.ci[c + 1] = ti.Vector([ln2, 0.0, 0.0, lp2, dln2, 0.0, 0.0, dlp2])
     s.ci[c] = ti.Vector([ln1, lt, lt2, lp1, dln1, dlt, dlt2, dlp1])
     now = dln1 != 0.0 or dln2 != 0.0 or dlt != 0.0 or dlt2 != 0.0 or dlp1 != 0.0 or dlp2 != 0.0
-    en1 = dln1 + imp1[DN]
-    en2 = dln2 + pn2
-    et = dlt + imp1[DTG]
-    et2 = dlt2 + imp1[DTG2]
-    ep1 = dlp1 + imp1[DP]
-    ep2 = dlp2 + pp2
-    before = (imp1[DN] != 0.0 or pn2 != 0.0 or imp1[DTG] != 0.0 or imp1[DTG2] != 0.0
-              or imp1[DP] != 0.0 or pp2 != 0.0)
+    # what goes into buffer wr: Gauss-Seidel, this pass's increments (the buffer holds the
+    # totals up to the last update); Jacobi, those of the previous pass and of this one
+    # (wr holds the totals of two passes ago)
+    en1 = dln1
+    en2 = dln2
+    et = dlt
+    et2 = dlt2
+    ep1 = dlp1
+    ep2 = dlp2
+    before = False
+    if m.gi[GAUSS_SEIDEL] == 0:
+        en1 = dln1 + imp1[DN]
+        en2 = dln2 + pn2
+        et = dlt + imp1[DTG]
+        et2 = dlt2 + imp1[DTG2]
+        ep1 = dlp1 + imp1[DP]
+        ep2 = dlp2 + pp2
+        before = (imp1[DN] != 0.0 or pn2 != 0.0 or imp1[DTG] != 0.0 or imp1[DTG2] != 0.0
+                  or imp1[DP] != 0.0 or pp2 != 0.0)
     if now:
         # moved in this pass; "tainted" for the rest of the step when the previous pass's
-        # increments were not zero either (see solve_pass)
+        # increments were not zero either (Jacobi only, see solve_pass)
         mark = it
         if before:
             mark = MOVED_TAINT
@@ -368,7 +399,13 @@ def solve_pass(m: ti.template(), s: ti.template(), it, serial: ti.template()):
     would too, and it would add ``fix(0 + 0) = 0``. The result is the one of solving every
     unit in every pass. ``s.moved`` only grows within a step, so a value written
     concurrently in this pass can only prevent a skip, and the order of the list does not
-    matter (every sum is fixed point)."""
+    matter (every sum is fixed point).
+
+    With Gauss-Seidel passes (serial paths only) the same skip is exact without the taint:
+    a unit that changed nothing when it was solved in pass ``it - 1``, and whose bodies no
+    unit has changed since (none in pass ``it - 1``, before or after it, none so far in
+    pass ``it``: ``s.moved`` of both below ``it - 1``), would see the same impulses and the
+    same velocities again, and change nothing again."""
     first, rd, wr, skip_on = pass_setup(m, it)
     ti.loop_config(serialize=serial)
     for u in range(s.si[N_UNITS]):
@@ -395,10 +432,17 @@ def bump(s: ti.template(), cq, q, serial: ti.template()):
 
 @ti.func
 def pass_setup(m: ti.template(), it):
-    """Pass ``it``: whether it is the first, its read and write buffers, whether the exact
-    skips apply (never in the first pass)."""
+    """Pass ``it``: whether it is the first, its read and write buffers (the same one with
+    Gauss-Seidel passes), whether the exact skips apply (never in the first pass)."""
     first = it == 0
-    return first, (it + 1) % 2, it % 2, (not first) and m.gi[SKIP_STILL] == 1
+    rd = (it + 1) % 2
+    wr = it % 2
+    gs = m.gi[GAUSS_SEIDEL]
+    if gs > 0:
+        # Gauss-Seidel: one buffer, read and added into by every pass
+        rd = gs - 1
+        wr = gs - 1
+    return first, rd, wr, (not first) and m.gi[SKIP_STILL] == 1
 
 
 @ti.func

@@ -51,6 +51,11 @@ NCX, NCY, KH, HAS_HULL, SKIP_STILL, VERTICAL = 0, 1, 2, 3, 4, 5
 #: 1: the grid's cells are stored column by column (lines of constant x along y), 0: row by
 #: row; the lines run along the tank's shorter side (:func:`cell_index`)
 GRID_COLS = 6
+#: the contact solve's scheme (``solver.scheme``): 0 Jacobi passes with mass splitting (two
+#: impulse buffers, :func:`.contact.solve_pass`); ``1 + b`` projected Gauss-Seidel passes,
+#: every unit reading and adding into impulse buffer ``b`` (the one the integration reads,
+#: ``(iterations + 1) % 2``), each body's full mass in every contact
+GAUSS_SEIDEL = 7
 N_GI = 8
 # ---- state int slots (s.si) ----------------------------------------------------------------
 N_LIVE, N_OVERFLOW, N_FLAG, N_NAN, MODE, N_CRUSH, N_REBUILD, N_PAIR_OVF = range(8)
@@ -311,7 +316,8 @@ def point_velocity(v, w, r):
 @ti.func
 def body_eff_mass(m: ti.template(), s: ti.template(), b, r, n):
     """``n^T M_b^-1 n + (r x n)^T I_b^-1 (r x n)`` times the body's mass-splitting count
-    (3-D; the vessel contributes its planar mobility only)."""
+    (Jacobi; 1 with Gauss-Seidel passes, ``m.gi[GAUSS_SEIDEL]``; 3-D; the vessel
+    contributes its planar mobility only)."""
     return body_eff_mass_rn(m, s, b, n, r.cross(n))
 
 
@@ -321,6 +327,8 @@ def body_eff_mass_rn(m: ti.template(), s: ti.template(), b, n, rn):
     k = 0.0
     if b >= 0:
         cnt = ti.cast(ti.max(s.ninc[b], 1), float)
+        if m.gi[GAUSS_SEIDEL] > 0:
+            cnt = 1.0
         if b == s.hull_index:
             nh = ti.Vector([n[0], n[1]])
             k = (nh.dot(s.hull_invM[None] @ nh) + rn[2] * rn[2] * s.hull_invI[None]) * cnt

@@ -21,10 +21,13 @@ def test_bad_sweep_is_a_clear_input_error(sweep, capsys):
     ("--tolerance", "0.5", "solver.tolerance=0.5: allowed range [0.0, 0.01]"),
     ("--tolerance", "-1e-4", "solver.tolerance=-0.0001: allowed range [0.0, 0.01]"),
     ("--iterations", "0", "solver.iterations=0: allowed range [1, 200]"),
+    ("--scheme", "gauss-seidel --cpu-parallel", "solver.scheme='gauss-seidel' with "
+     "solver.cpu_parallel=true"),
 ])
 def test_bad_solver_option_is_a_clear_input_error(opt, value, allowed, capsys):
     """Out-of-range solver options stop before any kernel runs, naming the key and range."""
-    assert main(["bench", "--floes", "100", "--seconds", "0.1", f"{opt}={value}"]) == 2
+    value, *more = value.split()
+    assert main(["bench", "--floes", "100", "--seconds", "0.1", f"{opt}={value}", *more]) == 2
     err = capsys.readouterr().err
     assert allowed in err and opt in err
 
@@ -75,3 +78,18 @@ def test_peer_is_stirred_like_our_scene(tmp_path, monkeypatch):
     out = run_peer(1234, 0.7, 0.05)
     assert out == {"floes": 1234.0, "sim_s": 0.7, "stir": 0.05, "realtime_factor": 1.5}
     assert run_peer(1234, 0.7)["stir"] == 0.0
+
+
+def test_bench_scheme_option_reaches_the_solver(capsys):
+    """``--scheme gauss-seidel`` is reported and changes the solve: the same short stirred
+    run with the Jacobi passes ends with other loads on the hull (the figures themselves are
+    printed, never asserted)."""
+    out = {}
+    for scheme in ("jacobi", "gauss-seidel"):
+        assert main(["bench", "--floes", "300", "--seconds", "0.2", "--stir", "0.05",
+                     "--scheme", scheme, "--json"]) == 0
+        out[scheme] = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert out["gauss-seidel"]["scheme"] == "gauss-seidel"
+    assert out["jacobi"]["scheme"] == "jacobi"
+    assert out["gauss-seidel"]["execution"] == "cpu-serial"
+    assert out["gauss-seidel"]["tau_ice_b"] != out["jacobi"]["tau_ice_b"]

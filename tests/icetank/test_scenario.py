@@ -108,6 +108,7 @@ def test_pipeline_choice_key_reaches_the_tank(tmp_path):
         ("[solver]\narch = 'tpu'", "solver.arch", "'cpu', 'gpu'"),
         ("[solver]\ntolerance = 0.05", "solver.tolerance", "[0, 0.01]"),
         ("[solver]\ntolerance = -1e-4", "solver.tolerance", "[0, 0.01]"),
+        ("[solver]\nscheme = 'gs'", "solver.scheme", "'jacobi', 'gauss-seidel'"),
         ("[vessel]\nmass = [2535.0, 0.0, 8485.0]", "vessel.mass[1]", "(0, inf)"),
     ],
 )
@@ -133,6 +134,11 @@ def test_cross_checks(tmp_path):
     assert "control.period" in msg and "multiple of solver.dt" in msg
     msg = _errors(tmp_path, "[ice.floe_size]\nmean = 3.0\nmax = 1.5\n")
     assert "ice.floe_size" in msg
+    # the Gauss-Seidel passes need a serial CPU path: each conflicting key is named
+    msg = _errors(tmp_path, "[solver]\nscheme = 'gauss-seidel'\ncpu_parallel = true\n")
+    assert "solver.cpu_parallel" in msg and "gauss-seidel" in msg
+    msg = _errors(tmp_path, "[solver]\nscheme = 'gauss-seidel'\narch = 'gpu'\n")
+    assert "solver.arch" in msg and "gauss-seidel" in msg
 
 
 def test_overrides_apply_and_validate():

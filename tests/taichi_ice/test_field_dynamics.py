@@ -84,7 +84,8 @@ def test_grid_equals_brute_force(seed, serial):
 
 
 def _tow_run(cpu_parallel=False, flexural_strength=None, with_stats=False, skip_still=True,
-             mode="towing", tolerance=0.0, pipeline=False, split=None, solo=False):
+             mode="towing", tolerance=0.0, pipeline=False, split=None, solo=False,
+             scheme="jacobi"):
     from taichi_ice.bench import remove_overlapping_floes
     from taichi_ice.hull import drillship_hull
 
@@ -97,7 +98,7 @@ def _tow_run(cpu_parallel=False, flexural_strength=None, with_stats=False, skip_
         IceParams(flexural_strength=flexural_strength)
     tank = IceTank(f, hull, tank=TankParams(14.0, 5.0), ice=ice,
                    solver=SolverParams(cpu_parallel=cpu_parallel, tolerance=tolerance,
-                                       cpu_pipeline=pipeline))
+                                       cpu_pipeline=pipeline, scheme=scheme))
     if not skip_still:
         tank.m.gi[K.SKIP_STILL] = 0
     if split is not None:
@@ -249,10 +250,10 @@ def test_still_floe_skips_are_exact(flexural_strength):
     assert np.count_nonzero(v == 0.0) > 0.5 * v.size
 
 
-def _stirred_run(skip_still, steps=150, tolerance=0.0):
+def _stirred_run(skip_still, steps=150, tolerance=0.0, scheme="jacobi"):
     f = packed_field(seed=4)
     tank = IceTank(f, None, tank=TankParams(10.0, 5.0), ice=IceParams(restitution=0.1),
-                   solver=SolverParams(tolerance=tolerance))
+                   solver=SolverParams(tolerance=tolerance, scheme=scheme))
     if not skip_still:
         tank.m.gi[K.SKIP_STILL] = 0
     rng = np.random.default_rng(3)

@@ -10,7 +10,8 @@ Finding: the default 10 Jacobi passes hold the stick with a margin only. At 0.9 
 to 1e-13 m/s; at 0.99 mu_s it slides (0.36 m/s after 1.2 s), where 50 passes hold it. (With a
 lighter B, 1.0 m long, 10 passes let A slide even at 0.9 mu_s; 20 held it.) The near-limit
 case is kept as a strict xfail at the default so that it flips when the solver converges
-faster.
+faster. The Gauss-Seidel passes (``solver.scheme``) hold it with the default 10
+(tests/taichi_ice/test_gauss_seidel.py).
 """
 
 import numpy as np
@@ -48,13 +49,13 @@ def rectangle(a, b, n_pad=8):
 CONVERGED_ITERATIONS = 50
 
 
-def stack_run(ratio, iterations):
+def stack_run(ratio, iterations, scheme="jacobi"):
     f = hand_field([square(0.5), rectangle(3.0, 0.5)], [[4.0, -0.75], [5.0, -0.25]])
     tank = IceTank(f, None, tank=TankParams(10.0, 5.0), ice=IceParams(restitution=0.0),
                    water=WaterParams(**NO_DRAG),
                    friction=FrictionParams(ice_ice=Friction(MU_S, MU_D),
                                            ice_wall=Friction(MU_WALL, MU_WALL)),
-                   solver=SolverParams(iterations=iterations))
+                   solver=SolverParams(iterations=iterations, scheme=scheme))
     fn = 10.0
     ft = ratio * MU_S * fn
     tank.set_floe_force([[ft, fn], [0.0, 0.0]])
