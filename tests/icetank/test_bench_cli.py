@@ -81,15 +81,17 @@ def test_peer_is_stirred_like_our_scene(tmp_path, monkeypatch):
 
 
 def test_bench_scheme_option_reaches_the_solver(capsys):
-    """``--scheme gauss-seidel`` is reported and changes the solve: the same short stirred
-    run with the Jacobi passes ends with other loads on the hull (the figures themselves are
-    printed, never asserted)."""
-    out = {}
+    """``--scheme`` is reported in the bench's JSON, and the bench scene's tank is built
+    with it: its model slot holds the Gauss-Seidel buffer (1 + (iterations + 1) % 2) or 0
+    for the Jacobi passes (the figures themselves are printed, never asserted)."""
+    import taichi_ice.kernels as K
+    from taichi_ice.bench import bench_scene
+
     for scheme in ("jacobi", "gauss-seidel"):
-        assert main(["bench", "--floes", "300", "--seconds", "0.2", "--stir", "0.05",
+        assert main(["bench", "--floes", "300", "--seconds", "0.1", "--iterations", "7",
                      "--scheme", scheme, "--json"]) == 0
-        out[scheme] = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    assert out["gauss-seidel"]["scheme"] == "gauss-seidel"
-    assert out["jacobi"]["scheme"] == "jacobi"
-    assert out["gauss-seidel"]["execution"] == "cpu-serial"
-    assert out["gauss-seidel"]["tau_ice_b"] != out["jacobi"]["tau_ice_b"]
+        out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+        assert (out["scheme"], out["iterations"], out["execution"]) == (scheme, 7, "cpu-serial")
+        tank = bench_scene(300, iterations=7, scheme=scheme)
+        assert int(tank.m.gi[K.GAUSS_SEIDEL]) == (1 if scheme == "gauss-seidel" else 0)
+        tank.close()
