@@ -87,7 +87,8 @@ def _restore(s, st):
 FEWER_GS_PASSES = 5
 #: states along the run (every 0.5 s) over which the errors are averaged: one state's error
 #: jumps with every contact that switches between stick and slip or opens (measured on this
-#: scene: 10 Jacobi passes 0.01 to 0.22 of the load, 5 Gauss-Seidel ones 0.0002 to 0.066)
+#: scene against 300 passes: 10 Jacobi passes 0.01 to 0.22 of the load, 5 Gauss-Seidel ones
+#: below 0.001 to 0.066)
 N_STATES = 8
 
 
@@ -95,9 +96,9 @@ def test_gauss_seidel_converges_in_fewer_passes_than_jacobi():
     """The DP vessel pushed into a packed field: at 8 states along the run, one period (5
     steps) from the state with each scheme and pass count, the load on the vessel compared
     with that of 200 Gauss-Seidel passes from the same state. The mean relative error of 5
-    Gauss-Seidel passes is below that of 10 Jacobi passes (when written: 0.031 against
-    0.074), and each scheme's error falls with more passes (so the reference is what they
-    tend to)."""
+    Gauss-Seidel passes is below that of 10 Jacobi passes (when written: 0.026 against
+    0.071; 10 Gauss-Seidel passes 0.014, 20 Jacobi passes 0.046), and each scheme's error
+    falls with more passes (so the reference is what they tend to)."""
     from taichi_ice.bench import remove_overlapping_floes
     from taichi_ice.hull import drillship_hull
 
