@@ -153,10 +153,7 @@ def cmd_bench(args) -> int:
 
     try:  # the solver's own checks, before any kernel runs
         SolverParams(dt=args.dt, iterations=args.iterations, tolerance=args.tolerance,
-                     scheme=args.scheme, cpu_parallel=bool(args.cpu_parallel))
-        if args.scheme == "gauss-seidel" and args.arch == "gpu":
-            raise ValueError("solver.scheme='gauss-seidel' on the GPU: the Gauss-Seidel "
-                             "passes need the one-thread or pipelined CPU path")
+                     scheme=args.scheme, cpu_parallel=bool(args.cpu_parallel), arch=args.arch)
     except ValueError as e:
         raise ScenarioError([f"bench: {e} (--dt, --iterations, --tolerance, --scheme, "
                              "--cpu-parallel, --arch)"]) from None

@@ -257,7 +257,8 @@ class SolverParams:
     breaking_load_time : s, (0, 10]; the averaging time of the bending load that breaks a
         floe (:mod:`taichi_ice.solver.fracture`; default 0.05 s)
     max_tilt_deg : deg, [10, 89]; a floe's tilt stops there (floes do not turn over)
-    arch, precision : informative (the runtime is fixed by :func:`taichi_ice.init`)
+    arch, precision : informative (the runtime is fixed by :func:`taichi_ice.init`); arch
+        "gpu" refuses scheme "gauss-seidel"
     """
 
     dt: float = 0.01
@@ -326,6 +327,10 @@ class SolverParams:
         _check("solver.max_tilt_deg", self.max_tilt_deg, 10.0, 89.0)
         if self.arch not in ("cpu", "gpu"):
             raise ValueError(f"solver.arch={self.arch!r}: allowed 'cpu' or 'gpu'")
+        if self.scheme == "gauss-seidel" and self.arch == "gpu":
+            raise ValueError("solver.scheme='gauss-seidel' with solver.arch='gpu': the "
+                             "Gauss-Seidel passes need the one-thread or pipelined CPU path "
+                             "(scheme = 'jacobi' runs on the GPU)")
         if self.precision not in ("f64", "f32"):
             raise ValueError(f"solver.precision={self.precision!r}: allowed 'f64' or 'f32'")
         object.__setattr__(self, "iterations", int(self.iterations))

@@ -416,7 +416,7 @@ class IceTank:
         m.gi[K.SKIP_STILL] = 1
         m.gi[K.VERTICAL] = 1 if S.vertical else 0
         # Gauss-Seidel passes work in the buffer the integration reads (see layout)
-        m.gi[K.GAUSS_SEIDEL] = (1 + (S.iterations + 1) % 2) if S.scheme == "gauss-seidel" else 0
+        m.gi[K.GAUSS_SEIDEL] = K.gauss_seidel_slot(S.scheme, S.iterations)
         K.k_mobilities(m, n0)  # from the inverse masses and gi[VERTICAL] above
         # ---- fill the state ----
         NB = cap + 1

@@ -57,6 +57,11 @@ GRID_COLS = 6
 #: ``(iterations + 1) % 2``), each body's full mass in every contact
 GAUSS_SEIDEL = 7
 N_GI = 8
+
+
+def gauss_seidel_slot(scheme: str, iterations: int) -> int:
+    """The value of ``m.gi[GAUSS_SEIDEL]`` for ``solver.scheme`` and the pass count (host side)."""
+    return 1 + (int(iterations) + 1) % 2 if scheme == "gauss-seidel" else 0
 # ---- state int slots (s.si) ----------------------------------------------------------------
 N_LIVE, N_OVERFLOW, N_FLAG, N_NAN, MODE, N_CRUSH, N_REBUILD, N_PAIR_OVF = range(8)
 #: ``s.si[N_REBUILD]``: 0 no rebuild this step; 1 rebuild the neighbour lists from scratch

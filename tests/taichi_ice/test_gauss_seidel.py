@@ -115,10 +115,11 @@ def test_gauss_seidel_converges_in_fewer_passes_than_jacobi():
     steps = int(round(0.05 / tank.solver.dt))
     configs = ((GS, FEWER_GS_PASSES), (GS, 10), ("jacobi", 10), ("jacobi", 20))
     err = {c: [] for c in configs}
+
     def load(st, scheme, iters):
         """The vessel's ice load over one period from state ``st``."""
         _restore(s, st)
-        m.gi[K.GAUSS_SEIDEL] = (1 + (iters + 1) % 2) if scheme == GS else 0
+        m.gi[K.GAUSS_SEIDEL] = K.gauss_seidel_slot(scheme, iters)
         K.k_advance_serial(m, s, steps, iters, 0)  # the pass count: a run-time argument
         return s.hacc.to_numpy()[K.H_ICE:K.H_ICE + 3] - st["hacc"][K.H_ICE:K.H_ICE + 3]
 
