@@ -56,6 +56,19 @@ def _scheme(args) -> str:
     return getattr(args, "scheme", None) or "jacobi"
 
 
+def _pipeline(args):
+    """``--pipeline`` / ``--no-pipeline`` pin the step kernel; without either, ``"auto"``:
+    both kernels timed on the warmed field and the faster one timed
+    (:func:`taichi_ice.bench.run_bench`)."""
+    pipe = getattr(args, "pipeline", None)
+    return "auto" if pipe is None else bool(pipe)
+
+
+def _trials_text(trials: dict) -> str:
+    return (f"one thread {trials['serial']:.0f}, pipelined {trials['pipelined']:.0f} ns per "
+            "floe-step")
+
+
 def run_bench_cli(args) -> dict:
     """Timed runs (no profiling), then one short profiled run for the split by phase."""
     from taichi_ice.bench import run_bench
@@ -64,7 +77,7 @@ def run_bench_cli(args) -> dict:
     precision = args.precision or "f64"
     init(arch=args.arch, precision=precision)
     par = bool(getattr(args, "cpu_parallel", False))
-    pipe = getattr(args, "pipeline", None)
+    pipe = _pipeline(args)
     runs = [run_bench(args.floes, args.seconds, dt=args.dt, arch=args.arch,
                       precision=precision, iterations=args.iterations, cpu_parallel=par,
                       stir=args.stir, tolerance=args.tolerance, pipeline=pipe,
@@ -99,6 +112,11 @@ def format_bench(out: dict) -> str:
              f"{out['precision']},{stir}"
              f" {out['ns_per_floe_step']:.0f} ns per floe-step (median of "
              f"{len(out['realtime_factor_runs'])})"]
+    tr = out.get("path_trial_ns_per_floe_step") or {}
+    if tr:
+        lines.append(f"step kernel: {out['execution']}, the faster on the warmed field "
+                     f"({_trials_text(tr)}; best of 2 runs of {out['path_trial_steps']} "
+                     "steps each)")
     ph = out.get("phase_ms_per_step") or {}
     if ph:
         tot = sum(ph.values())
@@ -126,7 +144,7 @@ def run_sweep_cli(args, sizes: list[int]) -> dict:
     precision = args.precision or "f64"
     init(arch=args.arch, precision=precision)
     par = bool(getattr(args, "cpu_parallel", False))
-    pipe = getattr(args, "pipeline", None)
+    pipe = _pipeline(args)
     rows = []
     for n in sizes:
         runs = [run_bench(n, args.seconds, dt=args.dt, arch=args.arch, precision=precision,
@@ -139,12 +157,14 @@ def run_sweep_cli(args, sizes: list[int]) -> dict:
                                                             for r in runs),
                          contacts_per_floe=statistics.median(r["contacts_per_floe"]
                                                              for r in runs),
-                         execution=runs[0]["execution"], runs=len(runs)))
+                         execution=runs[0]["execution"], runs=len(runs),
+                         path_trial_ns_per_floe_step=runs[0]["path_trial_ns_per_floe_step"]))
     c = [r["ns_per_floe_step"] for r in rows]
+    ex = {r["execution"] for r in rows}
     return dict(sweep=rows, spread=max(c) / min(c), growth=c[-1] / c[0], dt=args.dt,
                 iterations=args.iterations, tolerance=args.tolerance,
-                scheme=_scheme(args), precision=precision, execution=rows[0]["execution"],
-                stir=args.stir)
+                scheme=_scheme(args), precision=precision,
+                execution=ex.pop() if len(ex) == 1 else "per size", stir=args.stir)
 
 
 def format_sweep(out: dict) -> str:
@@ -155,9 +175,11 @@ def format_sweep(out: dict) -> str:
              f"iterations={out['iterations']}{stir} (median of {out['sweep'][0]['runs']} "
              "each):"]
     for r in out["sweep"]:
+        tr = r.get("path_trial_ns_per_floe_step") or {}
+        how = f" {r['execution']} (timed both: {_trials_text(tr)})" if tr else ""
         lines.append(f"  floes={r['floes']:7d} realtime_factor={r['realtime_factor']:8.3f} "
                      f"ns_per_floe_step={r['ns_per_floe_step']:6.0f} "
-                     f"contacts_per_floe={r['contacts_per_floe']:.2f}")
+                     f"contacts_per_floe={r['contacts_per_floe']:.2f}{how}")
     lines.append(f"spread (max/min ns per floe-step) = {out['spread']:.2f}; growth from "
                  f"{out['sweep'][0]['floes']} to {out['sweep'][-1]['floes']} floes = "
                  f"{out['growth']:.2f}x")

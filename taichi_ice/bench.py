@@ -11,14 +11,17 @@ removed (as the peer does).
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
 
-__all__ = ["run_bench", "bench_scene", "remove_overlapping_floes"]
+__all__ = ["run_bench", "bench_scene", "remove_overlapping_floes", "trial_paths"]
 
 HULL_START_T = (5.0, -9.0, 0.0)
 TOW_SPEED = 0.2
+#: steps each step kernel runs in one timed trial of ``pipeline="auto"`` (two trials each)
+TRIAL_STEPS = 10
 
 
 def remove_overlapping_floes(field, polygon_t: np.ndarray, margin: float = 0.0):
@@ -68,7 +71,7 @@ def bench_scene(n_floes: int, *, dt: float = 0.01, iterations: int = 10, seed: i
 def run_bench(n_floes: int, seconds: float = 5.0, dt: float = 0.01, arch: str = "cpu",
               precision: str = "f64", iterations: int = 10, warmup_steps: int = 20,
               profile: bool = False, seed: int = 0, cpu_parallel: bool = False,
-              stir: float = 0.0, tolerance: float = 0.0, pipeline: bool | None = None,
+              stir: float = 0.0, tolerance: float = 0.0, pipeline: bool | str | None = None,
               scheme: str = "jacobi") -> dict:
     """Time the standard scene.
 
@@ -77,7 +80,11 @@ def run_bench(n_floes: int, seconds: float = 5.0, dt: float = 0.01, arch: str = 
     that the whole field moves and collides instead of resting ahead of the hull: the cost of
     a field with no still floes. ``tolerance``: the contact solve's velocity tolerance
     (``solver.tolerance``, m/s; 0: exact). ``pipeline``: ``solver.cpu_pipeline`` (None: the
-    solver's default). ``scheme``: the contact solve's passes (``solver.scheme``).
+    solver's default, one thread); ``"auto"``: on the CPU with two threads or more (and not
+    ``cpu_parallel`` or ``profile``), both step kernels are timed on the warmed field
+    (:func:`trial_paths`; the field is put back after each trial, so the timed run is the
+    one it would be without them) and the timed run uses the faster; elsewhere as None.
+    ``scheme``: the contact solve's passes (``solver.scheme``).
 
     Returns
     -------
@@ -86,13 +93,21 @@ def run_bench(n_floes: int, seconds: float = 5.0, dt: float = 0.01, arch: str = 
     phase_ms_per_step (broadphase, narrowphase, solve, integrate; only with ``profile``:
     a ``ti.sync()`` between phases), arch, precision, execution (``cpu-serial``,
     ``cpu-pipelined``, ``cpu-threaded`` or ``gpu``, see :attr:`IceTank.execution`),
-    max_penetration, tau_ice_b.
+    max_penetration, tau_ice_b; with ``pipeline="auto"`` also path_trial_ns_per_floe_step
+    (the faster of each kernel's two trials, ns per floe-step: ``serial``, ``pipelined``;
+    empty when no trial ran) and path_trial_steps (steps per trial; 0 without).
     """
     from . import runtime
 
     runtime.init(arch, precision)
     if not stir >= 0.0:
         raise ValueError(f"stir={stir!r}: must be >= 0 m/s")
+    if isinstance(pipeline, str) and pipeline != "auto":
+        raise ValueError(f"pipeline={pipeline!r}: must be True, False, None or 'auto'")
+    auto = (pipeline == "auto" and arch == "cpu" and not cpu_parallel and not profile
+            and runtime.cpu_threads() >= 2)
+    if pipeline == "auto":
+        pipeline = True if auto else None
     tank = bench_scene(n_floes, dt=dt, iterations=iterations, seed=seed,
                        cpu_parallel=cpu_parallel, tolerance=tolerance, pipeline=pipeline,
                        scheme=scheme)
@@ -102,6 +117,15 @@ def run_bench(n_floes: int, seconds: float = 5.0, dt: float = 0.01, arch: str = 
         r = tank._to_user(tank.m.radius.to_numpy()[:n].astype(np.float64))
         tank.set_floe_velocity(rng.normal(0.0, stir, (n, 2)), rng.normal(0.0, 1.0, n) * stir / r)
     tank.advance(warmup_steps * dt)
+    trials: dict = {}
+    execution = tank.execution
+    if auto:
+        from .pathchoice import PIPELINED, SERIAL, FixedPath
+
+        trials = trial_paths(tank, TRIAL_STEPS)
+        path = SERIAL if trials[SERIAL] < trials[PIPELINED] else PIPELINED
+        tank.path_chooser = FixedPath(path)
+        execution = "cpu-serial" if path == SERIAL else "cpu-pipelined"
     steps = int(round(seconds / dt))
     if profile:
         tank.profile = True
@@ -124,7 +148,7 @@ def run_bench(n_floes: int, seconds: float = 5.0, dt: float = 0.01, arch: str = 
         ns_per_floe_step=wall / (nf * steps) * 1e9,
         contacts_per_floe=cpf,
         arch=arch,
-        execution=tank.execution,
+        execution=execution,
         precision=precision,
         iterations=iterations,
         tolerance=tolerance,
@@ -134,9 +158,75 @@ def run_bench(n_floes: int, seconds: float = 5.0, dt: float = 0.01, arch: str = 
         tau_ice_b=res.tau_ice_b.tolist(),
         phase_ms_per_step={k: v / steps * 1e3 for k, v in tank.phase_s.items()}
         if profile else {},
+        path_trial_ns_per_floe_step=trials,
+        path_trial_steps=TRIAL_STEPS if trials else 0,
     )
     tank.close()
     return out
+
+
+def _save_fields(tank) -> dict:
+    """Every Taichi field of the tank's model and state as numpy arrays, and its clock."""
+    import taichi as ti
+
+    out = {"t": tank.t, "step_count": tank.step_count}
+    for part in ("m", "s"):
+        for k, f in vars(getattr(tank, part)).items():
+            if isinstance(f, (ti.Field, ti.MatrixField)):
+                out[(part, k)] = f.to_numpy()
+    return out
+
+
+def _load_fields(tank, saved: dict) -> None:
+    """Put back what :func:`_save_fields` took (the floe count must not have changed)."""
+    for key, a in saved.items():
+        if isinstance(key, tuple):
+            getattr(getattr(tank, key[0]), key[1]).from_numpy(a)
+    tank.t = saved["t"]
+    tank.step_count = saved["step_count"]
+
+
+def trial_paths(tank, steps: int = TRIAL_STEPS) -> dict:
+    """Time the one-thread and the pipelined step kernel on the tank's present field: each
+    path first runs one untimed step (it compiles, or loads from Taichi's cache), then two
+    timed runs of ``steps`` steps each, the paths taking turns (one thread first: on one of
+    this project's 2-core machines a one-thread launch right after pipelined ones ran slower
+    for a while, README "A fourteenth round"). The field is put back after every run, so the
+    tank is left as it was (the two kernels give the same results bit for bit; the floe
+    count must not change meanwhile: no breaking). The tank must be on the pipelined
+    execution (``solver.cpu_pipeline`` with two threads or more); its
+    :attr:`~taichi_ice.IceTank.path_chooser` is left None.
+
+    Returns ``{"serial": ns, "pipelined": ns}``: the faster of each path's two runs, ns per
+    floe-step."""
+    from .pathchoice import PIPELINED, SERIAL, FixedPath
+
+    if tank.execution != "cpu-pipelined":
+        raise ValueError(f"trial_paths: the tank's execution is {tank.execution!r}; the "
+                         "trial needs 'cpu-pipelined' (solver.cpu_pipeline, 2+ threads)")
+    steps = int(steps)
+    if steps < 1:
+        raise ValueError(f"steps={steps!r}: must be >= 1")
+    n = tank.n_floes
+    saved = _save_fields(tank)
+    best = {SERIAL: math.inf, PIPELINED: math.inf}
+    dt = tank.solver.dt
+    try:
+        for rnd in range(3):
+            for path in (SERIAL, PIPELINED):
+                tank.path_chooser = FixedPath(path)
+                k = 1 if rnd == 0 else steps
+                t0 = time.perf_counter()
+                tank.advance(k * dt)
+                wall = time.perf_counter() - t0
+                if tank.n_floes != n:
+                    raise RuntimeError("trial_paths: the floe count changed (breaking)")
+                if rnd > 0:
+                    best[path] = min(best[path], wall / (max(n, 1) * k) * 1e9)
+                _load_fields(tank, saved)
+    finally:
+        tank.path_chooser = None
+    return best
 
 
 if __name__ == "__main__":  # pragma: no cover

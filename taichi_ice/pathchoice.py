@@ -17,7 +17,7 @@ import math
 import statistics
 from collections import deque
 
-__all__ = ["PathChooser", "PIPELINED", "SERIAL"]
+__all__ = ["PathChooser", "FixedPath", "PIPELINED", "SERIAL"]
 
 PIPELINED = "pipelined"
 SERIAL = "serial"
@@ -179,3 +179,29 @@ class PathChooser:
             self.interval = min(2 * self.interval, self.max_every)
         else:
             self.interval = self.every
+
+
+class FixedPath:
+    """A choice that never changes: every launch on ``path`` (:data:`PIPELINED` or
+    :data:`SERIAL`). Set as :attr:`taichi_ice.IceTank.path_chooser` of a tank on the
+    pipelined execution to run the one-thread kernel instead, or to pin the pipeline, without
+    building a new tank (the benchmark's trial of both paths, :func:`taichi_ice.bench.run_bench`).
+    Counts the launches like :class:`PathChooser`."""
+
+    def __init__(self, path: str):
+        if path not in _PATHS:
+            raise ValueError(f"path={path!r}: must be one of {list(_PATHS)}")
+        self.choice = path
+        self.launches = {p: 0 for p in _PATHS}
+        self.switches = 0
+        self.checks = 0
+
+    def next_path(self) -> str:
+        """The path of the next launch: always :attr:`choice`."""
+        return self.choice
+
+    def record(self, path: str, seconds: float, steps: int) -> None:
+        """Count a launch on ``path`` (the fixed one)."""
+        if path != self.choice:
+            raise ValueError(f"path={path!r}: the launch was to run on {self.choice!r}")
+        self.launches[path] += 1

@@ -59,7 +59,12 @@ def test_sweep_times_the_standard_scene(capsys):
             v = f.vertices[k, : f.n_vertices[k]] @ np.array([[c, s], [-s, c]]) + f.position_t[k]
             keep += not shapely.Polygon(v).intersects(hull)
         assert r["floes"] == keep
-        assert r["execution"] == "cpu-serial"
+        tr = r["path_trial_ns_per_floe_step"]
+        if tr:  # the faster of the two kernels on the warmed field ran the timed steps
+            assert r["execution"] == ("cpu-serial" if tr["serial"] < tr["pipelined"]
+                                      else "cpu-pipelined")
+        else:
+            assert r["execution"] == "cpu-serial"
         assert np.isfinite(r["ns_per_floe_step"]) and r["ns_per_floe_step"] > 0
         print(f"bench figure: {r['floes']} floes, {r['ns_per_floe_step']:.0f} ns per floe-step")
 
@@ -89,9 +94,35 @@ def test_bench_scheme_option_reaches_the_solver(capsys):
 
     for scheme in ("jacobi", "gauss-seidel"):
         assert main(["bench", "--floes", "300", "--seconds", "0.1", "--iterations", "7",
-                     "--scheme", scheme, "--json"]) == 0
+                     "--scheme", scheme, "--no-pipeline", "--json"]) == 0
         out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
         assert (out["scheme"], out["iterations"], out["execution"]) == (scheme, 7, "cpu-serial")
         tank = bench_scene(300, iterations=7, scheme=scheme)
         assert int(tank.m.gi[K.GAUSS_SEIDEL]) == (1 if scheme == "gauss-seidel" else 0)
         tank.close()
+
+
+def test_bench_times_both_step_kernels_unless_one_is_pinned(capsys):
+    """Without ``--pipeline``/``--no-pipeline`` the bench times the one-thread and the
+    pipelined kernel on the warmed field and times the run on the faster one (on a pool
+    of two threads or more; else one thread, no trial); either flag pins the kernel and
+    skips the trial. The figures are printed, never asserted; what is asserted is which
+    kernel ran given the trial's figures."""
+    import taichi_ice
+
+    base = ["bench", "--floes", "600", "--seconds", "0.1", "--stir", "0.05", "--json"]
+    assert main(base) == 0
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    tr = out["path_trial_ns_per_floe_step"]
+    if taichi_ice.runtime.cpu_threads() >= 2:
+        assert set(tr) == {"serial", "pipelined"} and out["path_trial_steps"] == 10
+        faster = "cpu-serial" if tr["serial"] < tr["pipelined"] else "cpu-pipelined"
+        assert out["execution"] == faster
+    else:
+        assert (tr, out["execution"]) == ({}, "cpu-serial")
+    for flag, ex in (("--no-pipeline", "cpu-serial"), ("--pipeline", "cpu-pipelined")):
+        if ex == "cpu-pipelined" and taichi_ice.runtime.cpu_threads() < 2:
+            continue
+        assert main(base + [flag]) == 0
+        out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+        assert (out["execution"], out["path_trial_ns_per_floe_step"]) == (ex, {}), flag

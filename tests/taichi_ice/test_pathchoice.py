@@ -5,7 +5,7 @@ its launches giving the one-thread result bit for bit."""
 import numpy as np
 import pytest
 
-from taichi_ice.pathchoice import PIPELINED, SERIAL, PathChooser
+from taichi_ice.pathchoice import PIPELINED, SERIAL, FixedPath, PathChooser
 
 
 def _drive(ch, cost, n):
@@ -181,6 +181,11 @@ def test_chooser_input_is_checked():
     ch = PathChooser()
     with pytest.raises(ValueError, match="'serial'.*'pipelined'"):
         ch.record(SERIAL, 1.0, 5)
+    with pytest.raises(ValueError, match="path='both'"):
+        FixedPath("both")
+    fx = FixedPath(SERIAL)
+    with pytest.raises(ValueError, match="'pipelined'.*'serial'"):
+        fx.record(PIPELINED, 1.0, 5)
 
 
 def test_a_tank_switching_paths_between_launches_equals_the_one_thread_run():
@@ -225,3 +230,66 @@ def test_a_tank_switching_paths_between_launches_equals_the_one_thread_run():
     assert np.array_equal(l1, l2)
     for k in ("position_t", "angle", "velocity_t", "omega", "heave", "roll", "pitch"):
         assert np.array_equal(s1[k], s2[k]), k
+
+
+#: floe count, stirring speed (m/s) and steps of the trial test: enough floes for a few
+#: hundred contact units, so that a field left out of the put-back would change the run
+TRIAL_FLOES, TRIAL_STIR, TRIAL_RUN_STEPS = 1500, 0.3, 30
+
+
+def test_the_benchmark_trial_of_both_kernels_leaves_the_run_as_it_was():
+    """``run_bench(pipeline="auto")`` times both kernels on the warmed field
+    (:func:`taichi_ice.bench.trial_paths`: 2 x 11 steps per path) and puts the field back
+    after each trial. Differential check: a tank that ran the trial and then 30 steps must
+    end bit for bit where an identical tank that ran the 30 steps alone ends (poses,
+    velocities, heave, tilts, hull load, clock), and the trial itself must have run (both
+    figures finite) on a field that moves (the 30 steps change the poses)."""
+    import math
+
+    import taichi_ice
+    from taichi_ice.bench import bench_scene, trial_paths
+
+    if taichi_ice.runtime.cpu_threads() < 2:
+        pytest.skip("the pipelined step needs two threads in Taichi's pool")
+
+    def run(trial):
+        tank = bench_scene(TRIAL_FLOES, pipeline=True)
+        rng = np.random.default_rng(1)
+        n = tank.n_floes
+        r = tank._to_user(tank.m.radius.to_numpy()[:n].astype(np.float64))
+        tank.set_floe_velocity(rng.normal(0.0, TRIAL_STIR, (n, 2)),
+                               rng.normal(0.0, 1.0, n) * TRIAL_STIR / r)
+        tank.advance(0.2)
+        before = tank.snapshot()
+        t0, k0 = tank.t, tank.step_count
+        tr = trial_paths(tank, 10) if trial else None
+        if trial:
+            assert (tank.t, tank.step_count, tank.path_chooser) == (t0, k0, None)
+        res = tank.advance(TRIAL_RUN_STEPS * tank.solver.dt)
+        snap = tank.snapshot()
+        out = (before, snap, np.asarray(res.tau_ice_b), tank.t, tr, int(tank.s.si.to_numpy()[
+            taichi_ice.kernels.N_UNITS]))
+        tank.close()
+        return out
+
+    b1, s1, l1, t1, _, nu = run(False)
+    b2, s2, l2, t2, tr, _ = run(True)
+    assert set(tr) == {SERIAL, PIPELINED}
+    assert all(math.isfinite(v) and v > 0.0 for v in tr.values()), tr
+    assert nu > 300, nu  # a field of contacts, not a quiet one
+    assert not np.array_equal(b1["position_t"], s1["position_t"])
+    assert t1 == t2
+    assert np.array_equal(l1, l2)
+    for k in ("position_t", "angle", "velocity_t", "omega", "heave", "roll", "pitch"):
+        assert np.array_equal(s1[k], s2[k]), k
+
+
+def test_trial_paths_needs_the_pipelined_execution():
+    from taichi_ice.bench import bench_scene, run_bench, trial_paths
+
+    tank = bench_scene(200, pipeline=False)
+    with pytest.raises(ValueError, match="execution is 'cpu-serial'"):
+        trial_paths(tank)
+    tank.close()
+    with pytest.raises(ValueError, match="pipeline='yes'"):
+        run_bench(200, 0.05, pipeline="yes")
