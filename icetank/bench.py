@@ -58,14 +58,14 @@ def _scheme(args) -> str:
 
 def _pipeline(args):
     """``--pipeline`` / ``--no-pipeline`` pin the step kernel; without either, ``"auto"``:
-    both kernels timed on the warmed field and the faster one timed
-    (:func:`taichi_ice.bench.run_bench`)."""
+    the timed run on both kernels from the same warmed field, the faster one's figures
+    reported (:func:`taichi_ice.bench.run_bench`)."""
     pipe = getattr(args, "pipeline", None)
     return "auto" if pipe is None else bool(pipe)
 
 
-def _trials_text(trials: dict) -> str:
-    return (f"one thread {trials['serial']:.0f}, pipelined {trials['pipelined']:.0f} ns per "
+def _both_text(both: dict) -> str:
+    return (f"one thread {both['serial']:.0f}, pipelined {both['pipelined']:.0f} ns per "
             "floe-step")
 
 
@@ -112,11 +112,10 @@ def format_bench(out: dict) -> str:
              f"{out['precision']},{stir}"
              f" {out['ns_per_floe_step']:.0f} ns per floe-step (median of "
              f"{len(out['realtime_factor_runs'])})"]
-    tr = out.get("path_trial_ns_per_floe_step") or {}
-    if tr:
-        lines.append(f"step kernel: {out['execution']}, the faster on the warmed field "
-                     f"({_trials_text(tr)}; best of 2 runs of {out['path_trial_steps']} "
-                     "steps each)")
+    both = out.get("path_ns_per_floe_step") or {}
+    if both:
+        lines.append(f"step kernel: {out['execution']}, the faster of the two over the same "
+                     f"timed run, from the same field ({_both_text(both)}; first run)")
     ph = out.get("phase_ms_per_step") or {}
     if ph:
         tot = sum(ph.values())
@@ -158,7 +157,7 @@ def run_sweep_cli(args, sizes: list[int]) -> dict:
                          contacts_per_floe=statistics.median(r["contacts_per_floe"]
                                                              for r in runs),
                          execution=runs[0]["execution"], runs=len(runs),
-                         path_trial_ns_per_floe_step=runs[0]["path_trial_ns_per_floe_step"]))
+                         path_ns_per_floe_step=runs[0]["path_ns_per_floe_step"]))
     c = [r["ns_per_floe_step"] for r in rows]
     ex = {r["execution"] for r in rows}
     return dict(sweep=rows, spread=max(c) / min(c), growth=c[-1] / c[0], dt=args.dt,
@@ -175,8 +174,8 @@ def format_sweep(out: dict) -> str:
              f"iterations={out['iterations']}{stir} (median of {out['sweep'][0]['runs']} "
              "each):"]
     for r in out["sweep"]:
-        tr = r.get("path_trial_ns_per_floe_step") or {}
-        how = f" {r['execution']} (timed both: {_trials_text(tr)})" if tr else ""
+        both = r.get("path_ns_per_floe_step") or {}
+        how = f" {r['execution']} (of {_both_text(both)})" if both else ""
         lines.append(f"  floes={r['floes']:7d} realtime_factor={r['realtime_factor']:8.3f} "
                      f"ns_per_floe_step={r['ns_per_floe_step']:6.0f} "
                      f"contacts_per_floe={r['contacts_per_floe']:.2f}{how}")

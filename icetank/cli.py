@@ -366,8 +366,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "whole periods on one thread (solver.cpu_parallel)")
     p.add_argument("--pipeline", action=argparse.BooleanOptionalAction, default=None,
                    help="CPU: the step on two threads as a pipeline (solver.cpu_pipeline); "
-                        "--no-pipeline: on one thread; default: both timed on the warmed "
-                        "field (put back after each trial) and the faster one timed")
+                        "--no-pipeline: on one thread; default: the timed run on both, from "
+                        "the same warmed field, and the faster one reported")
     p.add_argument("--stir", type=float, default=0.0, metavar="M_S",
                    help="give every floe a random velocity of this scale first (m/s), so the "
                         "whole field moves (default 0: the field rests ahead of the hull)")

@@ -11,17 +11,14 @@ removed (as the peer does).
 
 from __future__ import annotations
 
-import math
 import time
 
 import numpy as np
 
-__all__ = ["run_bench", "bench_scene", "remove_overlapping_floes", "trial_paths"]
+__all__ = ["run_bench", "bench_scene", "remove_overlapping_floes", "time_both_paths"]
 
 HULL_START_T = (5.0, -9.0, 0.0)
 TOW_SPEED = 0.2
-#: steps each step kernel runs in one timed trial of ``pipeline="auto"`` (two trials each)
-TRIAL_STEPS = 10
 
 
 def remove_overlapping_floes(field, polygon_t: np.ndarray, margin: float = 0.0):
@@ -81,9 +78,9 @@ def run_bench(n_floes: int, seconds: float = 5.0, dt: float = 0.01, arch: str = 
     a field with no still floes. ``tolerance``: the contact solve's velocity tolerance
     (``solver.tolerance``, m/s; 0: exact). ``pipeline``: ``solver.cpu_pipeline`` (None: the
     solver's default, one thread); ``"auto"``: on the CPU with two threads or more (and not
-    ``cpu_parallel`` or ``profile``), both step kernels are timed on the warmed field
-    (:func:`trial_paths`; the field is put back after each trial, so the timed run is the
-    one it would be without them) and the timed run uses the faster; elsewhere as None.
+    ``cpu_parallel`` or ``profile``), the timed run is run on both step kernels from the same
+    warmed field (:func:`time_both_paths`) and the faster one's figures are returned;
+    elsewhere as None.
     ``scheme``: the contact solve's passes (``solver.scheme``).
 
     Returns
@@ -93,9 +90,8 @@ def run_bench(n_floes: int, seconds: float = 5.0, dt: float = 0.01, arch: str = 
     phase_ms_per_step (broadphase, narrowphase, solve, integrate; only with ``profile``:
     a ``ti.sync()`` between phases), arch, precision, execution (``cpu-serial``,
     ``cpu-pipelined``, ``cpu-threaded`` or ``gpu``, see :attr:`IceTank.execution`),
-    max_penetration, tau_ice_b; with ``pipeline="auto"`` also path_trial_ns_per_floe_step
-    (the faster of each kernel's two trials, ns per floe-step: ``serial``, ``pipelined``;
-    empty when no trial ran) and path_trial_steps (steps per trial; 0 without).
+    max_penetration, tau_ice_b; path_ns_per_floe_step: with ``pipeline="auto"`` the timed
+    run's cost on each kernel (``serial``, ``pipelined``; empty when only one ran).
     """
     from . import runtime
 
@@ -117,24 +113,30 @@ def run_bench(n_floes: int, seconds: float = 5.0, dt: float = 0.01, arch: str = 
         r = tank._to_user(tank.m.radius.to_numpy()[:n].astype(np.float64))
         tank.set_floe_velocity(rng.normal(0.0, stir, (n, 2)), rng.normal(0.0, 1.0, n) * stir / r)
     tank.advance(warmup_steps * dt)
-    trials: dict = {}
-    execution = tank.execution
-    if auto:
-        from .pathchoice import PIPELINED, SERIAL, FixedPath
-
-        trials = trial_paths(tank, TRIAL_STEPS)
-        path = SERIAL if trials[SERIAL] < trials[PIPELINED] else PIPELINED
-        tank.path_chooser = FixedPath(path)
-        execution = "cpu-serial" if path == SERIAL else "cpu-pipelined"
     steps = int(round(seconds / dt))
     if profile:
         tank.profile = True
         tank.advance(2 * dt)  # compile the per-phase kernels
         for k in tank.phase_s:
             tank.phase_s[k] = 0.0
-    t0 = time.perf_counter()
-    res = tank.advance(steps * dt)
-    wall = time.perf_counter() - t0
+    both: dict = {}
+    execution = tank.execution
+    if auto:
+        from .pathchoice import PIPELINED, SERIAL
+
+        runs = time_both_paths(tank, steps)
+        if not (np.array_equal(runs[SERIAL][1].tau_ice_b, runs[PIPELINED][1].tau_ice_b)
+                and runs[SERIAL][1].max_penetration == runs[PIPELINED][1].max_penetration):
+            raise RuntimeError("run_bench: the one-thread and the pipelined step kernel gave "
+                               "different results (they must agree bit for bit)")
+        path = SERIAL if runs[SERIAL][0] < runs[PIPELINED][0] else PIPELINED
+        wall, res = runs[path]
+        execution = "cpu-serial" if path == SERIAL else "cpu-pipelined"
+        both = {p: w / (max(tank.n_floes, 1) * steps) * 1e9 for p, (w, _r) in runs.items()}
+    else:
+        t0 = time.perf_counter()
+        res = tank.advance(steps * dt)
+        wall = time.perf_counter() - t0
     nf = tank.n_floes
     # contact points per floe at the end of the timed run (the solve's work is per contact)
     cpf = float(tank.s.cn.to_numpy()[:nf].mean()) if nf else 0.0
@@ -158,8 +160,7 @@ def run_bench(n_floes: int, seconds: float = 5.0, dt: float = 0.01, arch: str = 
         tau_ice_b=res.tau_ice_b.tolist(),
         phase_ms_per_step={k: v / steps * 1e3 for k, v in tank.phase_s.items()}
         if profile else {},
-        path_trial_ns_per_floe_step=trials,
-        path_trial_steps=TRIAL_STEPS if trials else 0,
+        path_ns_per_floe_step=both,
     )
     tank.close()
     return out
@@ -186,59 +187,45 @@ def _load_fields(tank, saved: dict) -> None:
     tank.step_count = saved["step_count"]
 
 
-def trial_paths(tank, steps: int = TRIAL_STEPS) -> dict:
-    """Time the one-thread and the pipelined step kernel on the tank's present field: each
-    path first runs one untimed step (it compiles, or loads from Taichi's cache), then two
-    timed runs of ``steps`` steps each, the paths taking turns (one thread first: on one of
-    this project's 2-core machines a one-thread launch right after pipelined ones ran slower
-    for a while, README "A fourteenth round"). The field is put back after every run, so the
-    tank is left as it was (the two kernels give the same results bit for bit; the floe
-    count must not change meanwhile: no breaking). The tank must be on the pipelined
-    execution (``solver.cpu_pipeline`` with two threads or more); its
+def time_both_paths(tank, steps: int) -> dict:
+    """Run ``steps`` steps from the tank's present field on the one-thread step kernel,
+    put the field back, and run them again on the pipelined kernel: the same simulated
+    stretch timed on both (one thread first: on one of this project's 2-core machines a
+    one-thread launch right after pipelined ones ran slower for a while, README "A
+    fourteenth round"). Each kernel first runs one untimed step (it compiles, or loads from
+    Taichi's cache), undone. The tank is left at the end of the pipelined run, which is
+    where it would be after ``steps`` steps on either (the kernels agree bit for bit). It
+    must be on the pipelined execution (``solver.cpu_pipeline`` with two threads or more),
+    and its floe count must not change meanwhile (no breaking); its
     :attr:`~taichi_ice.IceTank.path_chooser` is left None.
 
-    Returns ``{"serial": ns, "pipelined": ns}``: the faster of each path's two runs, ns per
-    floe-step."""
+    Returns ``{"serial": (wall_s, AdvanceResult), "pipelined": (wall_s, AdvanceResult)}``."""
     from .pathchoice import PIPELINED, SERIAL, FixedPath
 
     if tank.execution != "cpu-pipelined":
-        raise ValueError(f"trial_paths: the tank's execution is {tank.execution!r}; the "
-                         "trial needs 'cpu-pipelined' (solver.cpu_pipeline, 2+ threads)")
+        raise ValueError(f"time_both_paths: the tank's execution is {tank.execution!r}; it "
+                         "needs 'cpu-pipelined' (solver.cpu_pipeline, 2+ threads)")
     steps = int(steps)
     if steps < 1:
         raise ValueError(f"steps={steps!r}: must be >= 1")
     n = tank.n_floes
-    saved = _save_fields(tank)
-    best = {SERIAL: math.inf, PIPELINED: math.inf}
     dt = tank.solver.dt
+    saved = _save_fields(tank)
+    out = {}
     try:
-        for rnd in range(3):
-            for path in (SERIAL, PIPELINED):
-                tank.path_chooser = FixedPath(path)
-                k = 1 if rnd == 0 else steps
-                t0 = time.perf_counter()
-                tank.advance(k * dt)
-                wall = time.perf_counter() - t0
-                if tank.n_floes != n:
-                    raise RuntimeError("trial_paths: the floe count changed (breaking)")
-                if rnd > 0:
-                    best[path] = min(best[path], wall / (max(n, 1) * k) * 1e9)
+        for path in (SERIAL, PIPELINED):
+            tank.path_chooser = FixedPath(path)
+            tank.advance(dt)
+            _load_fields(tank, saved)
+        for path in (SERIAL, PIPELINED):
+            if path == PIPELINED:
                 _load_fields(tank, saved)
+            tank.path_chooser = FixedPath(path)
+            t0 = time.perf_counter()
+            res = tank.advance(steps * dt)
+            out[path] = (time.perf_counter() - t0, res)
+            if tank.n_floes != n:
+                raise RuntimeError("time_both_paths: the floe count changed (breaking)")
     finally:
         tank.path_chooser = None
-    return best
-
-
-if __name__ == "__main__":  # pragma: no cover
-    import argparse
-    import json
-
-    ap = argparse.ArgumentParser()
-    ap.add_argument("n_floes", type=int)
-    ap.add_argument("--seconds", type=float, default=5.0)
-    ap.add_argument("--precision", default="f64")
-    ap.add_argument("--arch", default="cpu")
-    ap.add_argument("--profile", action="store_true")
-    a = ap.parse_args()
-    print(json.dumps(run_bench(a.n_floes, a.seconds, arch=a.arch, precision=a.precision,
-                               profile=a.profile)))
+    return out

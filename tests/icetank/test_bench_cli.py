@@ -59,8 +59,8 @@ def test_sweep_times_the_standard_scene(capsys):
             v = f.vertices[k, : f.n_vertices[k]] @ np.array([[c, s], [-s, c]]) + f.position_t[k]
             keep += not shapely.Polygon(v).intersects(hull)
         assert r["floes"] == keep
-        tr = r["path_trial_ns_per_floe_step"]
-        if tr:  # the faster of the two kernels on the warmed field ran the timed steps
+        tr = r["path_ns_per_floe_step"]
+        if tr:  # the timed run on both kernels: the faster one reported
             assert r["execution"] == ("cpu-serial" if tr["serial"] < tr["pipelined"]
                                       else "cpu-pipelined")
         else:
@@ -103,21 +103,22 @@ def test_bench_scheme_option_reaches_the_solver(capsys):
 
 
 def test_bench_times_both_step_kernels_unless_one_is_pinned(capsys):
-    """Without ``--pipeline``/``--no-pipeline`` the bench times the one-thread and the
-    pipelined kernel on the warmed field and times the run on the faster one (on a pool
-    of two threads or more; else one thread, no trial); either flag pins the kernel and
-    skips the trial. The figures are printed, never asserted; what is asserted is which
-    kernel ran given the trial's figures."""
+    """Without ``--pipeline``/``--no-pipeline`` the bench times the run on the one-thread
+    and on the pipelined kernel, from the same warmed field, and reports the faster (on a
+    pool of two threads or more; else one thread only); either flag pins the kernel. The
+    figures are printed, never asserted; what is asserted is which kernel is reported
+    given the two figures."""
     import taichi_ice
 
     base = ["bench", "--floes", "600", "--seconds", "0.1", "--stir", "0.05", "--json"]
     assert main(base) == 0
     out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    tr = out["path_trial_ns_per_floe_step"]
+    tr = out["path_ns_per_floe_step"]
     if taichi_ice.runtime.cpu_threads() >= 2:
-        assert set(tr) == {"serial", "pipelined"} and out["path_trial_steps"] == 10
+        assert set(tr) == {"serial", "pipelined"}
         faster = "cpu-serial" if tr["serial"] < tr["pipelined"] else "cpu-pipelined"
         assert out["execution"] == faster
+        assert out["ns_per_floe_step"] == min(tr.values())
     else:
         assert (tr, out["execution"]) == ({}, "cpu-serial")
     for flag, ex in (("--no-pipeline", "cpu-serial"), ("--pipeline", "cpu-pipelined")):
@@ -125,4 +126,4 @@ def test_bench_times_both_step_kernels_unless_one_is_pinned(capsys):
             continue
         assert main(base + [flag]) == 0
         out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-        assert (out["execution"], out["path_trial_ns_per_floe_step"]) == (ex, {}), flag
+        assert (out["execution"], out["path_ns_per_floe_step"]) == (ex, {}), flag

@@ -232,64 +232,68 @@ def test_a_tank_switching_paths_between_launches_equals_the_one_thread_run():
         assert np.array_equal(s1[k], s2[k]), k
 
 
-#: floe count, stirring speed (m/s) and steps of the trial test: enough floes for a few
-#: hundred contact units, so that a field left out of the put-back would change the run
-TRIAL_FLOES, TRIAL_STIR, TRIAL_RUN_STEPS = 1500, 0.3, 30
+#: floe count, stirring speed (m/s) and steps of the test of the bench's run on both
+#: kernels: enough floes and speed for a few hundred contact units, so that a field left out
+#: of the put-back changes the run (checked by leaving out the warm-start memory or the
+#: velocities: the poses and the hull load then differ)
+BOTH_FLOES, BOTH_STIR, BOTH_STEPS = 1500, 0.3, 30
 
 
-def test_the_benchmark_trial_of_both_kernels_leaves_the_run_as_it_was():
-    """``run_bench(pipeline="auto")`` times both kernels on the warmed field
-    (:func:`taichi_ice.bench.trial_paths`: 2 x 11 steps per path) and puts the field back
-    after each trial. Differential check: a tank that ran the trial and then 30 steps must
-    end bit for bit where an identical tank that ran the 30 steps alone ends (poses,
-    velocities, heave, tilts, hull load, clock), and the trial itself must have run (both
-    figures finite) on a field that moves (the 30 steps change the poses)."""
+def test_the_benchmark_run_on_both_kernels_starts_each_from_the_same_field():
+    """``run_bench(pipeline="auto")`` runs the timed stretch on the one-thread kernel, puts
+    the field back, and runs it on the pipelined one (:func:`taichi_ice.bench.time_both_paths`,
+    after one untimed step on each, also undone). Differential check: both runs' hull loads
+    and the tank's end state must equal bit for bit those of an identical tank that ran the
+    30 steps once (poses, velocities, heave, tilts, clock), on a field that moves (the poses
+    change) and has contacts."""
     import math
 
     import taichi_ice
-    from taichi_ice.bench import bench_scene, trial_paths
+    from taichi_ice.bench import bench_scene, time_both_paths
 
     if taichi_ice.runtime.cpu_threads() < 2:
         pytest.skip("the pipelined step needs two threads in Taichi's pool")
 
-    def run(trial):
-        tank = bench_scene(TRIAL_FLOES, pipeline=True)
+    def run(both):
+        tank = bench_scene(BOTH_FLOES, pipeline=True)
         rng = np.random.default_rng(1)
         n = tank.n_floes
         r = tank._to_user(tank.m.radius.to_numpy()[:n].astype(np.float64))
-        tank.set_floe_velocity(rng.normal(0.0, TRIAL_STIR, (n, 2)),
-                               rng.normal(0.0, 1.0, n) * TRIAL_STIR / r)
+        tank.set_floe_velocity(rng.normal(0.0, BOTH_STIR, (n, 2)),
+                               rng.normal(0.0, 1.0, n) * BOTH_STIR / r)
         tank.advance(0.2)
         before = tank.snapshot()
-        t0, k0 = tank.t, tank.step_count
-        tr = trial_paths(tank, 10) if trial else None
-        if trial:
-            assert (tank.t, tank.step_count, tank.path_chooser) == (t0, k0, None)
-        res = tank.advance(TRIAL_RUN_STEPS * tank.solver.dt)
-        snap = tank.snapshot()
-        out = (before, snap, np.asarray(res.tau_ice_b), tank.t, tr, int(tank.s.si.to_numpy()[
-            taichi_ice.kernels.N_UNITS]))
+        if both:
+            runs = time_both_paths(tank, BOTH_STEPS)
+            assert tank.path_chooser is None
+            loads = [np.asarray(runs[p][1].tau_ice_b) for p in (SERIAL, PIPELINED)]
+            walls = [runs[p][0] for p in (SERIAL, PIPELINED)]
+        else:
+            loads = [np.asarray(tank.advance(BOTH_STEPS * tank.solver.dt).tau_ice_b)]
+            walls = []
+        nu = int(tank.s.si.to_numpy()[taichi_ice.kernels.N_UNITS])
+        out = (before, tank.snapshot(), loads, tank.t, walls, nu)
         tank.close()
         return out
 
-    b1, s1, l1, t1, _, nu = run(False)
-    b2, s2, l2, t2, tr, _ = run(True)
-    assert set(tr) == {SERIAL, PIPELINED}
-    assert all(math.isfinite(v) and v > 0.0 for v in tr.values()), tr
+    b1, s1, (l1,), t1, _, nu = run(False)
+    b2, s2, (ls, lp), t2, walls, _ = run(True)
+    assert all(math.isfinite(w) and w > 0.0 for w in walls), walls
     assert nu > 300, nu  # a field of contacts, not a quiet one
+    assert np.abs(l1).max() > 0.0
     assert not np.array_equal(b1["position_t"], s1["position_t"])
     assert t1 == t2
-    assert np.array_equal(l1, l2)
+    assert np.array_equal(l1, ls) and np.array_equal(l1, lp)
     for k in ("position_t", "angle", "velocity_t", "omega", "heave", "roll", "pitch"):
         assert np.array_equal(s1[k], s2[k]), k
 
 
-def test_trial_paths_needs_the_pipelined_execution():
-    from taichi_ice.bench import bench_scene, run_bench, trial_paths
+def test_time_both_paths_needs_the_pipelined_execution():
+    from taichi_ice.bench import bench_scene, run_bench, time_both_paths
 
     tank = bench_scene(200, pipeline=False)
     with pytest.raises(ValueError, match="execution is 'cpu-serial'"):
-        trial_paths(tank)
+        time_both_paths(tank, 5)
     tank.close()
     with pytest.raises(ValueError, match="pipeline='yes'"):
         run_bench(200, 0.05, pipeline="yes")
