@@ -115,7 +115,7 @@ def format_bench(out: dict) -> str:
     both = out.get("path_ns_per_floe_step") or {}
     if both:
         lines.append(f"step kernel: {out['execution']}, the faster of the two over the same "
-                     f"timed run, from the same field ({_both_text(both)}; first run)")
+                     f"timed run, from the same field ({_both_text(both)}; the first repeat)")
     ph = out.get("phase_ms_per_step") or {}
     if ph:
         tot = sum(ph.values())

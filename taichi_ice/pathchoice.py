@@ -185,8 +185,8 @@ class FixedPath:
     """A choice that never changes: every launch on ``path`` (:data:`PIPELINED` or
     :data:`SERIAL`). Set as :attr:`taichi_ice.IceTank.path_chooser` of a tank on the
     pipelined execution to run the one-thread kernel instead, or to pin the pipeline, without
-    building a new tank (the benchmark's trial of both paths, :func:`taichi_ice.bench.run_bench`).
-    Counts the launches like :class:`PathChooser`."""
+    building a new tank (the benchmark's run on both kernels,
+    :func:`taichi_ice.bench.time_both_paths`). Counts the launches like :class:`PathChooser`."""
 
     def __init__(self, path: str):
         if path not in _PATHS:
