@@ -100,13 +100,15 @@ def run_bench(n_floes: int, seconds: float = 5.0, dt: float = 0.01, arch: str = 
         raise ValueError(f"stir={stir!r}: must be >= 0 m/s")
     if isinstance(pipeline, str) and pipeline != "auto":
         raise ValueError(f"pipeline={pipeline!r}: must be True, False, None or 'auto'")
-    auto = (pipeline == "auto" and arch == "cpu" and not cpu_parallel and not profile
-            and runtime.cpu_threads() >= 2)
+    want_both = pipeline == "auto" and not profile
     if pipeline == "auto":
-        pipeline = True if auto else None
+        pipeline = True if want_both else None
     tank = bench_scene(n_floes, dt=dt, iterations=iterations, seed=seed,
                        cpu_parallel=cpu_parallel, tolerance=tolerance, pipeline=pipeline,
                        scheme=scheme)
+    # the tank's execution already says whether the pipeline runs here (CPU, not
+    # cpu_parallel, two threads or more); elsewhere "auto" is the solver's default
+    auto = want_both and tank.execution == "cpu-pipelined"
     if stir > 0.0:
         rng = np.random.default_rng(seed + 1)
         n = tank.n_floes
@@ -229,3 +231,18 @@ def time_both_paths(tank, steps: int) -> dict:
     finally:
         tank.path_chooser = None
     return out
+
+
+if __name__ == "__main__":  # pragma: no cover
+    import argparse
+    import json
+
+    ap = argparse.ArgumentParser()
+    ap.add_argument("n_floes", type=int)
+    ap.add_argument("--seconds", type=float, default=5.0)
+    ap.add_argument("--precision", default="f64")
+    ap.add_argument("--arch", default="cpu")
+    ap.add_argument("--profile", action="store_true")
+    a = ap.parse_args()
+    print(json.dumps(run_bench(a.n_floes, a.seconds, arch=a.arch, precision=a.precision,
+                               profile=a.profile)))
