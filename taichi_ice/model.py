@@ -102,11 +102,8 @@ class Model:
         self.ncells = int(max_cells)  # allocated; the grid in use is gi[NCX] x gi[NCY]
         self.ncy = int(max_rows)  # grid lines allocated
         kh = max(int(hull_vertices), 3)
-        # a vertex and its edge normal side by side (read together): one stream per floe,
-        # not two (see State, "Memory layout")
-        self.verts = ti.Vector.field(2, float)
-        self.nrm = ti.Vector.field(2, float)
-        ti.root.dense(ti.ij, (C, self.max_vertices)).place(self.verts, self.nrm)
+        self.verts = ti.Vector.field(2, float, shape=(C, self.max_vertices))
+        self.nrm = ti.Vector.field(2, float, shape=(C, self.max_vertices))
         self.nv = ti.field(ti.i32)
         self.mass = ti.field(float)
         self.inv_m = ti.field(float)
@@ -127,6 +124,7 @@ class Model:
         #: mobilities of each floe, one vector (layout.BIM ..)
         self.mob = ti.Vector.field(K.NMOB, float)
         self.hull_v = ti.Vector.field(2, float, shape=kh)
+        self.hull_n = ti.Vector.field(2, float, shape=kh)
         self.hull_n3 = ti.Vector.field(3, float, shape=kh)
         #: corner descent: the hull's corner line at waterline vertex k is w_k + z cd_k ({b})
         self.hull_cd = ti.Vector.field(2, float, shape=kh)
@@ -139,21 +137,22 @@ class Model:
             "break_cap", "inertia_h", "inv_ih", "c_heave", "c_tilt", "k_tilt")))
 
 
+def _slot_major(kind, rows: int, slots: int):
+    """A ``(rows, slots)`` field indexed ``f[a, k]`` but stored slot-major: slot ``k`` of
+    every floe is contiguous, so the first contacts (or pairs) of neighbouring floes share
+    cache lines and pages. A floe uses only a few of its slots, so a row-major layout
+    would put every floe's records one row stride (kilobytes) apart. ``kind`` is a scalar
+    dtype or the length of a float vector."""
+    f = ti.field(kind) if not isinstance(kind, int) else ti.Vector.field(kind, float)
+    ti.root.dense(ti.j, int(slots)).dense(ti.i, int(rows)).place(f)
+    return f
+
+
 @ti.data_oriented
 class State:
     """Dynamic data of one ice tank: poses, velocities, contacts, impulses, grid, diagnostics.
 
     Body ``hull_index = capacity`` is the vessel.
-
-    Memory layout. In a large moving field (64 000 floes) a step streams every floe's data
-    from main memory: the field is far larger than the cache. The hardware prefetcher
-    follows a limited number of streams, so the fields a phase reads together share one
-    record (one stream) instead of one field each: a floe's vertices with their normals,
-    its world vertices with theirs, a contact's record with its impulses, kind and key, a
-    neighbour pair's other floe with its cached axis and separation, and the two step
-    parities' warm-start key with its impulses. A floe's world vertices take exactly its
-    ``max_vertices`` slots (the vessel's are apart, ``hwv``), so the next floe's follow at
-    once. None of this changes any arithmetic (README, "A seventeenth round").
     """
 
     def __init__(self, model: Model, max_contacts: int, max_flags: int, max_pairs: int = 24):
@@ -185,29 +184,20 @@ class State:
         #: adjacent (one 192-byte block), so a contact touches a body in three cache lines
         self.P = ti.field(ti.i64)
         ti.root.dense(ti.j, NB).dense(ti.ik, (2, K.N_P)).place(self.P)
-        #: world vertices and edge normals of each floe this step, side by side (row
-        #: ``hull_index`` unused); the vessel's waterline vertices in ``hwv`` (its face
-        #: normals in ``hn3w``)
-        self.wv = ti.Vector.field(2, float)
-        self.wn = ti.Vector.field(2, float)
-        ti.root.dense(ti.ij, (NB, model.max_vertices)).place(self.wv, self.wn)
-        self.hwv = ti.Vector.field(2, float, shape=model.hull_v.shape[0])
+        bm = max(model.max_vertices, model.hull_v.shape[0])
+        self.wv = ti.Vector.field(2, float, shape=(NB, bm))  # world vertices (this step)
+        self.wn = ti.Vector.field(2, float, shape=(NB, bm))  # world edge normals
         self.ninc = ti.field(ti.i32)
         #: the last Jacobi pass of this step that changed an impulse on the body (-1: none
         #: yet); the solve skips a unit whose bodies did not move in the previous pass
         self.moved = ti.field(ti.i32)
         self.cn = ti.field(ti.i32)
+        self.pl = _slot_major(ti.i32, C, max_pairs)  # neighbour lists (b > a)
         self.pn = ti.field(ti.i32)
-        #: the neighbour lists, one 40-byte record per pair ``[a, k]``: the other floe ``pl``
-        #: (b > a), the cached separating axis ``pe`` and ``ps``, at the pair's last
-        #: evaluation [separation, dacc_a + dacc_b, racc_a + racc_b, centre distance] (the
-        #: motion-bound skip, see kernels). Stored slot-major: slot ``k`` of every floe is
-        #: contiguous, so the first pairs of neighbouring floes share cache lines (a floe
-        #: uses a few of its slots; row-major would put floes a row stride apart)
-        self.pl = ti.field(ti.i32)
-        self.pe = ti.field(ti.i32)
-        self.ps = ti.Vector.field(4, float)
-        ti.root.dense(ti.j, int(max_pairs)).dense(ti.i, C).place(self.pl, self.pe, self.ps)
+        self.pe = _slot_major(ti.i32, C, max_pairs)  # cached separating axis
+        #: per neighbour pair, at its last evaluation: [separation, dacc_a + dacc_b,
+        #: racc_a + racc_b, centre distance] (the motion-bound skip, see kernels)
+        self.ps = _slot_major(4, C, max_pairs)
         #: per body, since the last neighbour-list build: sum of |dx| + radius |dpsi| over the
         #: steps (dacc, m) and sum of |dpsi| (racc, rad)
         self.dacc = ti.field(float)
@@ -226,13 +216,9 @@ class State:
         CK = C * self.max_contacts
         self.cbase = ti.field(ti.i32)
         self.pbase = ti.field(ti.i32)  # cbase of the previous step (warm start)
-        #: one 304-byte record per contact: ``cf`` (layout.NX ..), its impulses ``ci``, the
-        #: other body ``cb`` and the feature key ``ck``
-        self.cf = ti.Vector.field(K.NCF, float)
-        self.ci = ti.Vector.field(K.NCI, float)
-        self.cb = ti.field(ti.i32)
-        self.ck = ti.field(ti.i32)
-        ti.root.dense(ti.i, CK).place(self.cf, self.ci, self.cb, self.ck)
+        self.cb = ti.field(ti.i32, shape=CK)
+        self.cf = ti.Vector.field(K.NCF, float, shape=CK)
+        self.ci = ti.Vector.field(K.NCI, float, shape=CK)  # the impulses of each contact
         #: this step's contact units, what the solve's passes loop over (layout.UL_A ..)
         self.ul = ti.Vector.field(4, ti.i32, shape=C * max_contacts)
         #: the serial pass schedule (solver.contact.solve_all): per body the last block of
@@ -244,13 +230,13 @@ class State:
         self.front = ti.field(ti.i32, shape=256 * K.FRONT_STRIDE)
         #: the pipelined step's shared slots (layout.DU_CLAIM ..; solver.step.duo_step)
         self.duo = ti.field(ti.i32, shape=K.N_DUO)
+        self.ck = ti.field(ti.i32, shape=CK)  # feature keys
         self.pcn = ti.field(ti.i32)  # previous step's contacts (warm start)
         #: the warm-start memory, flat like the records, one buffer per step parity
         #: (``si[N_PAR]``): the streamed step integrates a floe (writing this step's memory)
         #: before the narrow phase of later floes has read the previous step's
-        self.pk = ti.field(ti.i32)
-        self.pw = ti.Vector.field(4, float)
-        ti.root.dense(ti.ij, (2, CK)).place(self.pw, self.pk)  # key beside impulses
+        self.pk = ti.field(ti.i32, shape=(2, CK))
+        self.pw = ti.Vector.field(4, float, shape=(2, CK))
         self.cell_count = ti.field(ti.i32, shape=model.ncells)
         self.cell_start = ti.field(ti.i32, shape=model.ncells)
         self.row_total = ti.field(ti.i32, shape=model.ncy)

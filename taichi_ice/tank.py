@@ -364,9 +364,12 @@ class IceTank:
         m.break_cap.from_numpy(pad(self._floe_break_cap(area), math.inf))
         hvp = np.zeros((kh_cap, 2))
         hvp[:kh] = hv
+        hnp = np.zeros((kh_cap, 2))
+        hnp[:kh] = edge_normals(hv[None], np.array([kh]))[0]
         hn3p = np.zeros((kh_cap, 3))
         hn3p[:kh] = hn3
         m.hull_v.from_numpy(hvp)
+        m.hull_n.from_numpy(hnp)
         m.hull_n3.from_numpy(hn3p)
         cdp = np.zeros((kh_cap, 2))
         cdp[:kh] = hull_corners(hv, hn3)

@@ -49,8 +49,8 @@ added per contact point:
 Contact record (``s.cf``, ``layout.NX ..``): the 3-D normal, the offsets of the point and of
 the patch-friction point from each body's origin (:func:`layout.body_origin`), the separation,
 the target normal velocity, the crushing cap, the friction coefficient, the patch role and the
-3-D point; the impulses (warm-started here, then solved) are in ``s.ci`` (``layout.LN ..``),
-stored beside the record (see :class:`taichi_ice.model.State`, "Memory layout").
+3-D point; the impulses (warm-started here, then solved) are in ``s.ci`` (``layout.LN ..``).
+Both are stored slot-major (see :func:`taichi_ice.model._slot_major`).
 """
 
 import taichi as ti
@@ -175,15 +175,17 @@ def floe_world(m: ti.template(), s: ti.template(), a):
 
 @ti.func
 def hull_world(m: ti.template(), s: ti.template()):
-    """Hull waterline vertices (``s.hwv``), 3-D face normals and corner descent directions
-    in {t} for this step."""
+    """Hull waterline vertices, 2-D and 3-D face normals and corner descent directions in
+    {t} for this step."""
     H = s.hull_index
     p = s.x[H]
     c = ti.cos(s.psi[H])
     sn = ti.sin(s.psi[H])
     for k in range(m.gi[KH]):
         q = m.hull_v[k]
-        s.hwv[k] = ti.Vector([p[0] + c * q[0] - sn * q[1], p[1] + sn * q[0] + c * q[1]])
+        s.wv[H, k] = ti.Vector([p[0] + c * q[0] - sn * q[1], p[1] + sn * q[0] + c * q[1]])
+        e = m.hull_n[k]
+        s.wn[H, k] = ti.Vector([c * e[0] - sn * e[1], sn * e[0] + c * e[1]])
         n3 = m.hull_n3[k]
         s.hn3w[k] = ti.Vector([c * n3[0] - sn * n3[1], sn * n3[0] + c * n3[1], n3[2]])
         dd = m.hull_cd[k]
@@ -616,10 +618,11 @@ def wall_contacts(m: ti.template(), s: ti.template(), a, ca, n2, d0, margin, wl,
 def hull_distance(m: ti.template(), s: ti.template(), p):
     """Signed distance bound ``phi`` of the 3-D point ``p`` from the hull solid and the face
     that attains it (``KH`` = the bottom)."""
+    H = s.hull_index
     best = -p[2] - m.prm[HULL_D]
     kb = m.gi[KH]
     for k in range(m.gi[KH]):
-        w = s.hwv[k]
+        w = s.wv[H, k]
         n3 = s.hn3w[k]
         d = n3[0] * (p[0] - w[0]) + n3[1] * (p[1] - w[1]) + n3[2] * p[2]
         if d > best:
@@ -667,7 +670,7 @@ def hull_contacts(m: ti.template(), s: ti.template(), a, ca, serial: ti.template
             nearb = ti.cast(0, ti.i64)
             rb2 = (m.radius[a] + SAT_SLACK) ** 2
             for j in range(KHn):
-                wj = s.hwv[j]
+                wj = s.wv[H, j]
                 cdj = s.hcw[j]
                 vv = ti.Vector([cdj[0], cdj[1], 1.0])
                 w0 = c0 - ti.Vector([wj[0], wj[1], 0.0])
@@ -711,7 +714,7 @@ def hull_contacts(m: ti.template(), s: ti.template(), a, ca, serial: ti.template
                     P0 = c0 + R @ ti.Vector([cs * v0[0] - sn * v0[1], sn * v0[0] + cs * v0[1], zz])
                     P1 = c0 + R @ ti.Vector([cs * v1[0] - sn * v1[1], sn * v1[0] + cs * v1[1], zz])
                     u = P1 - P0
-                    wj = s.hwv[j]
+                    wj = s.wv[H, j]
                     cdj = s.hcw[j]
                     vv = ti.Vector([cdj[0], cdj[1], 1.0])
                     Q0 = ti.Vector([wj[0], wj[1], 0.0])
@@ -753,7 +756,7 @@ def hull_contacts(m: ti.template(), s: ti.template(), a, ca, serial: ti.template
                 if (nearb >> ti.min(q - n2, 62)) & 1 == 1:
                     # a bottom corner of the hull against the floe's top face
                     j = q - n2
-                    bc = s.hwv[j] - D * s.hcw[j]
+                    bc = s.wv[H, j] - D * s.hcw[j]
                     best = -BIG
                     for e in range(ca):
                         best = ti.max(best, s.wn[a, e].dot(bc - s.wv[a, e]))
