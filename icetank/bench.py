@@ -64,6 +64,11 @@ def _pipeline(args):
     return "auto" if pipe is None else bool(pipe)
 
 
+def _opt_text(out: dict) -> str:
+    """``/kernels fast`` where the kernels had Taichi's fast compile (``ICETANK_KERNEL_OPT``)."""
+    return f"/kernels {out['kernel_opt']}" if out.get("kernel_opt", "full") != "full" else ""
+
+
 def _both_text(both: dict) -> str:
     return (f"one thread {both['serial']:.0f}, pipelined {both['pipelined']:.0f} ns per "
             "floe-step")
@@ -109,7 +114,7 @@ def format_bench(out: dict) -> str:
     tol += f", {out['scheme']}" if out.get("scheme", "jacobi") != "jacobi" else ""
     lines = [f"realtime_factor={out['realtime_factor']:.3f} floes={out['floes']}",
              f"dt={out['dt']} s, iterations={out['iterations']}{tol}, {out['execution']}/"
-             f"{out['precision']},{stir}"
+             f"{out['precision']}{_opt_text(out)},{stir}"
              f" {out['ns_per_floe_step']:.0f} ns per floe-step (median of "
              f"{len(out['realtime_factor_runs'])})"]
     both = out.get("path_ns_per_floe_step") or {}
@@ -162,7 +167,7 @@ def run_sweep_cli(args, sizes: list[int]) -> dict:
     ex = {r["execution"] for r in rows}
     return dict(sweep=rows, spread=max(c) / min(c), growth=c[-1] / c[0], dt=args.dt,
                 iterations=args.iterations, tolerance=args.tolerance,
-                scheme=_scheme(args), precision=precision,
+                scheme=_scheme(args), precision=precision, kernel_opt=runs[0]["kernel_opt"],
                 execution=ex.pop() if len(ex) == 1 else "per size", stir=args.stir)
 
 
@@ -170,7 +175,8 @@ def format_sweep(out: dict) -> str:
     stir = f", stirred at {out['stir']} m/s" if out.get("stir") else ""
     stir += f", tolerance={out['tolerance']:g} m/s" if out.get("tolerance") else ""
     stir += f", {out['scheme']}" if out.get("scheme", "jacobi") != "jacobi" else ""
-    lines = [f"cost per floe-step, {out['execution']}/{out['precision']}, dt={out['dt']} s, "
+    lines = [f"cost per floe-step, {out['execution']}/{out['precision']}{_opt_text(out)}, "
+             f"dt={out['dt']} s, "
              f"iterations={out['iterations']}{stir} (median of {out['sweep'][0]['runs']} "
              "each):"]
     for r in out["sweep"]:

@@ -154,6 +154,7 @@ def run_bench(n_floes: int, seconds: float = 5.0, dt: float = 0.01, arch: str = 
         arch=arch,
         execution=execution,
         precision=precision,
+        kernel_opt=runtime.kernel_opt(),
         iterations=iterations,
         tolerance=tolerance,
         scheme=scheme,

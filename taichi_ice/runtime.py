@@ -11,10 +11,28 @@ import os
 
 import taichi as ti
 
-__all__ = ["init", "is_initialized", "precision", "arch", "cpu_threads", "SolverDivergedError",
-           "GPUUnavailableError"]
+__all__ = ["init", "is_initialized", "precision", "arch", "cpu_threads", "kernel_opt",
+           "KERNEL_OPTS", "SolverDivergedError", "GPUUnavailableError"]
 
-_STATE: dict = {"initialized": False, "arch": None, "precision": None}
+_STATE: dict = {"initialized": False, "arch": None, "precision": None, "kernel_opt": None}
+
+#: How much of Taichi's own optimisation the kernels get (``init``'s ``kernel_opt``, or the
+#: environment variable ``ICETANK_KERNEL_OPT``):
+#:
+#: * ``"fast"``: Taichi's advanced IR passes off (``advanced_optimization=False``: no
+#:   whole-kernel common-subexpression elimination, no store-to-load forwarding or dead-store
+#:   elimination over the control-flow graph); LLVM still optimises the code. The solver's
+#:   one-thread step kernel compiles in about 20 s instead of about 5 minutes on the 2-core
+#:   machine (measured: Taichi's scoped profiler put 88 % of those 5 minutes in the
+#:   control-flow-graph passes, and most of the rest in the common-subexpression pass).
+#: * ``"full"``: Taichi's defaults.
+#:
+#: The passes only forward stored values and remove redundant loads, stores and repeated
+#: subexpressions; with ``fast_math`` off they cannot change a floating-point result, so both
+#: modes give the same results bit for bit (tested). Compiled kernels are cached per mode.
+KERNEL_OPTS = ("fast", "full")
+#: the mode ``init`` uses when neither its argument nor ``ICETANK_KERNEL_OPT`` names one
+DEFAULT_KERNEL_OPT = "full"
 
 #: Size limit (bytes) of Taichi's offline kernel cache that :func:`init` sets, unless the
 #: environment variable ``TI_OFFLINE_CACHE_MAX_SIZE_OF_FILES`` sets one. Taichi's own default
@@ -46,7 +64,7 @@ class GPUUnavailableError(RuntimeError):
 
 
 def init(arch: str = "cpu", precision: str = "f64", *, cpu_threads: int | None = None,
-         debug: bool = False, force: bool = False) -> None:
+         debug: bool = False, force: bool = False, kernel_opt: str | None = None) -> None:
     """Initialise Taichi for the ice tank.
 
     Parameters
@@ -66,24 +84,33 @@ def init(arch: str = "cpu", precision: str = "f64", *, cpu_threads: int | None =
     force : bool
         Re-initialise even if already initialised with another configuration (calls
         ``ti.reset()``; every existing tank becomes invalid).
+    kernel_opt : {"fast", "full"}, optional
+        Taichi's optimisation of the kernels (:data:`KERNEL_OPTS`; default: the environment
+        variable ``ICETANK_KERNEL_OPT`` if set, else :data:`DEFAULT_KERNEL_OPT`). The same
+        results either way; ``"fast"`` compiles the step kernels about ten times faster.
     """
     if arch not in ("cpu", "gpu"):
         raise ValueError(f"arch={arch!r}: allowed 'cpu' or 'gpu'")
     if precision not in ("f64", "f32"):
         raise ValueError(f"precision={precision!r}: allowed 'f64' or 'f32'")
+    kernel_opt = _kernel_opt(kernel_opt)
     if _STATE["initialized"]:
-        if (_STATE["arch"], _STATE["precision"]) == (arch, precision) and not force:
+        same = (_STATE["arch"], _STATE["precision"], _STATE["kernel_opt"]) == (
+            arch, precision, kernel_opt)
+        if same and not force:
             return
         if not force:
             raise RuntimeError(
                 f"taichi_ice already initialised with arch={_STATE['arch']!r}, "
-                f"precision={_STATE['precision']!r}; pass force=True to re-initialise")
+                f"precision={_STATE['precision']!r}, kernel_opt={_STATE['kernel_opt']!r}; "
+                "pass force=True to re-initialise")
         ti.reset()
     fp = ti.f64 if precision == "f64" else ti.f32
     # fast_math off: no re-association or fused multiply-add contraction, so that the
     # one-thread and the threaded kernels (compiled differently) agree bit for bit
     kw = dict(default_fp=fp, default_ip=ti.i32, debug=debug, offline_cache=True,
-              fast_math=False, log_level=ti.WARN)
+              fast_math=False, log_level=ti.WARN,
+              advanced_optimization=(kernel_opt == "full"))
     if not os.environ.get("TI_OFFLINE_CACHE_MAX_SIZE_OF_FILES", "").strip():
         kw["offline_cache_max_size_of_files"] = KERNEL_CACHE_BYTES
     if cpu_threads is None and os.environ.get("ICETANK_CPU_THREADS", "").strip():
@@ -108,8 +135,24 @@ def init(arch: str = "cpu", precision: str = "f64", *, cpu_threads: int | None =
             raise GPUUnavailableError(
                 "arch='gpu' requested but no CUDA device is available to Taichi; "
                 "use arch='cpu'")
-    _STATE.update(initialized=True, arch=arch, precision=precision,
+    _STATE.update(initialized=True, arch=arch, precision=precision, kernel_opt=kernel_opt,
                   generation=int(_STATE.get("generation", 0)) + 1)
+
+
+def _kernel_opt(value: str | None) -> str:
+    """The kernel optimisation mode from ``init``'s argument, else ``ICETANK_KERNEL_OPT``,
+    else the default; a clear error for anything else."""
+    if value is not None:
+        if value not in KERNEL_OPTS:
+            raise ValueError(f"kernel_opt={value!r}: allowed {' or '.join(map(repr, KERNEL_OPTS))}")
+        return value
+    raw = os.environ.get("ICETANK_KERNEL_OPT", "").strip()
+    if not raw:
+        return DEFAULT_KERNEL_OPT
+    if raw not in KERNEL_OPTS:
+        raise ValueError(f"environment variable ICETANK_KERNEL_OPT={raw!r}: allowed "
+                         f"{' or '.join(map(repr, KERNEL_OPTS))}")
+    return raw
 
 
 def runtime_token() -> int:
@@ -122,6 +165,12 @@ def cpu_threads() -> int:
     cores)."""
     _require()
     return int(ti.lang.impl.current_cfg().cpu_max_num_threads)
+
+
+def kernel_opt() -> str:
+    """The kernel optimisation mode chosen in :func:`init` ("fast" or "full")."""
+    _require()
+    return _STATE["kernel_opt"]
 
 
 def is_initialized() -> bool:

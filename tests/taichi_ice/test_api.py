@@ -160,3 +160,117 @@ def test_small_tanks_share_field_shapes_and_keep_their_own():
     assert b.snapshot()["vertices_local"].shape == (f.n_floes, f.vertices.shape[1], 2)
     assert b.max_floes == max(64, 1 << (int(np.ceil(3.0 * f.n_floes)) - 1).bit_length())
     b.close()
+
+
+@pytest.mark.parametrize("value", ["turbo", "FULL", "0"])
+def test_bad_kernel_opt_is_refused_naming_the_variable(value, monkeypatch):
+    """``ICETANK_KERNEL_OPT`` and ``init``'s ``kernel_opt`` accept "fast" or "full" only; the
+    error names the variable (or the argument) and the allowed values, before Taichi
+    starts."""
+    from taichi_ice import runtime
+
+    monkeypatch.setenv("ICETANK_KERNEL_OPT", value)
+    with pytest.raises(ValueError, match=f"ICETANK_KERNEL_OPT={value!r}: allowed 'fast' or "
+                                         "'full'"):
+        runtime._kernel_opt(None)
+    with pytest.raises(ValueError, match=f"kernel_opt={value!r}: allowed 'fast' or 'full'"):
+        runtime._kernel_opt(value)
+
+
+def test_kernel_opt_precedence(monkeypatch):
+    """The argument wins over the variable, the variable over the default; a blank variable
+    counts as unset."""
+    from taichi_ice import runtime
+
+    monkeypatch.setenv("ICETANK_KERNEL_OPT", "fast")
+    assert runtime._kernel_opt(None) == "fast"
+    assert runtime._kernel_opt("full") == "full"
+    monkeypatch.setenv("ICETANK_KERNEL_OPT", "  ")
+    assert runtime._kernel_opt(None) == runtime.DEFAULT_KERNEL_OPT == "full"
+    monkeypatch.delenv("ICETANK_KERNEL_OPT")
+    assert runtime._kernel_opt(None) == "full"
+
+
+@pytest.mark.parametrize("mode", ["fast", "full"])
+def test_kernel_opt_reaches_taichi(mode, tmp_path):
+    """The mode sets Taichi's ``advanced_optimization`` (and only that: the other settings
+    the solver relies on, ``fast_math`` off among them, stay). A fresh process each."""
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, ICETANK_KERNEL_OPT=mode, TI_OFFLINE_CACHE_FILE_PATH=str(tmp_path))
+    code = ("import taichi as ti, taichi_ice; from taichi_ice import runtime; "
+            "taichi_ice.init('cpu'); c = ti.lang.impl.current_cfg(); "
+            "print(runtime.kernel_opt(), c.advanced_optimization, c.fast_math, "
+            "c.cfg_optimization)")
+    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 0, r.stderr
+    got, adv, fm, cfgo = r.stdout.split()[-4:]
+    assert got == mode
+    assert adv == str(mode == "full")
+    assert fm == "False"  # the bit-for-bit agreement of the two modes rests on this
+    assert cfgo == "True"  # advanced_optimization alone gates the passes
+
+
+def test_reinit_with_other_kernel_opt_is_refused():
+    from taichi_ice import runtime
+
+    other = "full" if runtime.kernel_opt() == "fast" else "fast"
+    with pytest.raises(RuntimeError, match="kernel_opt="):
+        taichi_ice.init("cpu", "f64", kernel_opt=other)
+
+
+_SAME_RESULTS_SCRIPT = r"""
+import sys
+import numpy as np
+import taichi_ice
+from taichi_ice import runtime
+from taichi_ice.bench import bench_scene
+taichi_ice.init("cpu", "f64")
+assert runtime.kernel_opt() == sys.argv[2]
+tank = bench_scene(1500, pipeline=False)
+n = tank.n_floes
+rng = np.random.default_rng(3)
+r = np.sqrt(tank.snapshot()["area"] / np.pi)
+tank.set_floe_velocity(rng.normal(0.0, 0.3, (n, 2)), rng.normal(0.0, 1.0, n) * 0.3 / r)
+res = tank.advance(0.3)
+snap = tank.snapshot()
+keys = ("position_t", "angle", "velocity_t", "omega", "heave", "roll", "pitch",
+        "heave_rate", "tilt_rate")
+np.savez(sys.argv[1], tau=res.tau_ice_b, pen=res.max_penetration,
+         contacts=tank.s.cn.to_numpy()[:n], **{k: snap[k] for k in keys})
+"""
+
+
+@pytest.mark.slow
+def test_fast_and_full_kernels_give_the_same_results(tmp_path):
+    """``ICETANK_KERNEL_OPT=fast`` turns off Taichi's advanced IR passes (common
+    subexpressions, store-to-load forwarding, dead stores). With ``fast_math`` off they only
+    move or drop loads, stores and repeated arithmetic, so the results must be the same bit
+    for bit: a 1 500-floe bench field stirred at 0.3 m/s (every floe moving, hundreds of
+    contacts against each other and the hull), 30 steps of the one-thread step kernel, in
+    one fresh process per mode. The full mode's kernels are the library's default; from an
+    empty kernel cache they take about 5 minutes to compile on the 2-core machine, hence
+    ``slow``."""
+    import os
+    import subprocess
+    import sys
+
+    script = tmp_path / "run.py"
+    script.write_text(_SAME_RESULTS_SCRIPT)
+    out = {}
+    for mode in ("fast", "full"):
+        path = tmp_path / f"{mode}.npz"
+        env = dict(os.environ, ICETANK_KERNEL_OPT=mode)
+        r = subprocess.run([sys.executable, str(script), str(path), mode], env=env,
+                           capture_output=True, text=True, timeout=1500)
+        assert r.returncode == 0, r.stderr[-2000:]
+        out[mode] = dict(np.load(path))
+    a, b = out["fast"], out["full"]
+    assert a.keys() == b.keys()
+    assert a["contacts"].sum() > 100  # a field in contact, not floes coasting apart
+    assert np.abs(a["velocity_t"]).max() > 0.05
+    for k in a:
+        assert np.array_equal(a[k], b[k]), k
