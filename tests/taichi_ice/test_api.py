@@ -73,6 +73,21 @@ def test_bad_cpu_threads_variable_names_it(value):
     assert f"ICETANK_CPU_THREADS={value!r}: must be an integer >= 1" in r.stderr
 
 
+def _init_in_fresh_process(env: dict, fields: str) -> list[str]:
+    """``taichi_ice.init('cpu')`` in a fresh Python with ``env`` (this process's Taichi is
+    already initialised); the words it prints of ``fields``, an expression over ``c``
+    (Taichi's configuration) and ``runtime`` (:mod:`taichi_ice.runtime`)."""
+    import subprocess
+    import sys
+
+    code = ("import taichi as ti, taichi_ice; from taichi_ice import runtime; "
+            f"taichi_ice.init('cpu'); c = ti.lang.impl.current_cfg(); print({fields})")
+    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 0, r.stderr
+    return r.stdout.split()[-(fields.count(",") + 1):]
+
+
 @pytest.mark.parametrize("env_limit", [None, "12345678"])
 def test_kernel_cache_limit_is_raised_unless_the_user_sets_one(env_limit, tmp_path):
     """Taichi's offline kernel cache drops a quarter of its files at every exit once it
@@ -82,8 +97,6 @@ def test_kernel_cache_limit_is_raised_unless_the_user_sets_one(env_limit, tmp_pa
     is already initialised), with its cache in a temporary folder: a small limit would
     otherwise clean the real cache at the process's exit."""
     import os
-    import subprocess
-    import sys
 
     from taichi_ice.runtime import KERNEL_CACHE_BYTES
 
@@ -91,14 +104,9 @@ def test_kernel_cache_limit_is_raised_unless_the_user_sets_one(env_limit, tmp_pa
     env.pop("TI_OFFLINE_CACHE_MAX_SIZE_OF_FILES", None)
     if env_limit is not None:
         env["TI_OFFLINE_CACHE_MAX_SIZE_OF_FILES"] = env_limit
-    code = ("import taichi as ti, taichi_ice; taichi_ice.init('cpu'); "
-            "c = ti.lang.impl.current_cfg(); "
-            "print(c.offline_cache_max_size_of_files, c.offline_cache_cleaning_policy, "
-            "c.offline_cache_file_path)")
-    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
-                       timeout=120)
-    assert r.returncode == 0, r.stderr
-    size, policy, path = r.stdout.split()[-3:]
+    size, policy, path = _init_in_fresh_process(
+        env, "c.offline_cache_max_size_of_files, c.offline_cache_cleaning_policy, "
+             "c.offline_cache_file_path")
     assert os.path.realpath(path.rstrip("/")) == os.path.realpath(tmp_path)
     want = KERNEL_CACHE_BYTES if env_limit is None else int(env_limit)
     assert int(size) == want
@@ -196,18 +204,10 @@ def test_kernel_opt_reaches_taichi(mode, tmp_path):
     """The mode sets Taichi's ``advanced_optimization`` (and only that: the other settings
     the solver relies on, ``fast_math`` off among them, stay). A fresh process each."""
     import os
-    import subprocess
-    import sys
 
     env = dict(os.environ, ICETANK_KERNEL_OPT=mode, TI_OFFLINE_CACHE_FILE_PATH=str(tmp_path))
-    code = ("import taichi as ti, taichi_ice; from taichi_ice import runtime; "
-            "taichi_ice.init('cpu'); c = ti.lang.impl.current_cfg(); "
-            "print(runtime.kernel_opt(), c.advanced_optimization, c.fast_math, "
-            "c.cfg_optimization)")
-    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
-                       timeout=120)
-    assert r.returncode == 0, r.stderr
-    got, adv, fm, cfgo = r.stdout.split()[-4:]
+    got, adv, fm, cfgo = _init_in_fresh_process(
+        env, "runtime.kernel_opt(), c.advanced_optimization, c.fast_math, c.cfg_optimization")
     assert got == mode
     assert adv == str(mode == "full")
     assert fm == "False"  # the bit-for-bit agreement of the two modes rests on this
