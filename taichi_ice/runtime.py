@@ -87,7 +87,7 @@ def init(arch: str = "cpu", precision: str = "f64", *, cpu_threads: int | None =
     kernel_opt : {"fast", "full"}, optional
         Taichi's optimisation of the kernels (:data:`KERNEL_OPTS`; default: the environment
         variable ``ICETANK_KERNEL_OPT`` if set, else :data:`DEFAULT_KERNEL_OPT`). The same
-        results either way; ``"fast"`` compiles the step kernels about ten times faster.
+        results either way; ``"fast"`` compiles the step kernels 14 to 30 times faster.
     """
     if arch not in ("cpu", "gpu"):
         raise ValueError(f"arch={arch!r}: allowed 'cpu' or 'gpu'")
