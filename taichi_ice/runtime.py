@@ -142,16 +142,16 @@ def init(arch: str = "cpu", precision: str = "f64", *, cpu_threads: int | None =
 def _kernel_opt(value: str | None) -> str:
     """The kernel optimisation mode from ``init``'s argument, else ``ICETANK_KERNEL_OPT``,
     else the default; a clear error for anything else."""
+    allowed = " or ".join(map(repr, KERNEL_OPTS))
     if value is not None:
         if value not in KERNEL_OPTS:
-            raise ValueError(f"kernel_opt={value!r}: allowed {' or '.join(map(repr, KERNEL_OPTS))}")
+            raise ValueError(f"kernel_opt={value!r}: allowed {allowed}")
         return value
     raw = os.environ.get("ICETANK_KERNEL_OPT", "").strip()
     if not raw:
         return DEFAULT_KERNEL_OPT
     if raw not in KERNEL_OPTS:
-        raise ValueError(f"environment variable ICETANK_KERNEL_OPT={raw!r}: allowed "
-                         f"{' or '.join(map(repr, KERNEL_OPTS))}")
+        raise ValueError(f"environment variable ICETANK_KERNEL_OPT={raw!r}: allowed {allowed}")
     return raw
 
 
