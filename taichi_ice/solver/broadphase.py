@@ -15,6 +15,8 @@ import taichi as ti
 from .hydro import drag_update, vertical_update
 from .layout import (
     CELL,
+    CUR_X,
+    CUR_Y,
     DT,
     GRID_X0,
     GRID_Y0,
@@ -94,16 +96,25 @@ def predict_floe(m: ti.template(), s: ti.template(), a):
     s.cn[a] = 0
     v = s.v[a] + dt * m.inv_m[a] * s.f_ext[a]
     w = s.w[a] + dt * m.inv_i[a] * s.t_ext[a]
-    v, w = drag_update(m, s, a, v, w, dt)
     # a floe at vertical rest stays there unless a contact moves it (its hydrostatic
     # load is exactly zero): skip the immersed-volume computation
+    vert = m.gi[VERTICAL] == 1 and not vertical_rest(s, a)
+    world = s.still[a] == 0 or m.gi[SKIP_STILL] == 0
+    # the yaw's cosine and sine, once for the drag, the hydrostatics and the world
+    # vertices (only where one of them needs it: a floe at rest in still water, none)
+    cs = 1.0
+    sn = 0.0
+    if world or vert or v[0] != m.prm[CUR_X] or v[1] != m.prm[CUR_Y]:
+        cs = ti.cos(s.psi[a])
+        sn = ti.sin(s.psi[a])
+    v, w = drag_update(m, s, a, v, w, dt, cs, sn)
     vz0 = s.vz[a]
     wh0 = s.wh[a]
-    if m.gi[VERTICAL] == 1 and not vertical_rest(s, a):
-        vz0, wh0 = vertical_update(m, s, a, dt)
+    if vert:
+        vz0, wh0 = vertical_update(m, s, a, dt, cs, sn)
     s.bk[a] = ti.Vector([v[0], v[1], vz0, wh0[0], wh0[1], w])
-    if s.still[a] == 0 or m.gi[SKIP_STILL] == 0:
-        floe_world(m, s, a)
+    if world:
+        floe_world(m, s, a, cs, sn)
 
 
 @ti.func

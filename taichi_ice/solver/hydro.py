@@ -24,6 +24,15 @@ by the plane; the integrands are polynomials of degree <= 2, integrated exactly 
 triangle (``int f g dA = A/12 (sum f_i g_i + sum f_i sum g_i)``). Nonlinear: a floe pushed
 45 degrees down under a bow, or entirely under water, gets its true buoyancy and moment.
 
+While the plate tilts less than 60 degrees (``R[2, 2] >= PLAN_MIN_NZ``) the same moments come
+from a cheaper exact integral over the floe's plan (:func:`immersed_moments_plan`): the
+submerged thickness of each column across the plate is a clamped linear function of the
+position in the plan, so the moments are degree-2 moments of the plan clipped by two lines
+(Green's theorem on the clipped polygon). For an 8-vertex floe that is two loops over its
+vertices instead of some 28 clipped triangles; the two integrals agree to rounding (tested
+on every way the water line can cut a floe). Case 2's state at t = 400 s: 24-62 ns per
+floe-step against 196-280 ns for the face integrals (README, "A twenty-first round").
+
 The weight is defined as ``rho_w g A d`` (= ``rho_i g A h``), and an untilted floe takes the
 closed form ``rho_w g A (clamp(d - z, 0, h) - d)``, so a floe at ``z = 0`` with no tilt has a
 net vertical force of exactly zero: it floats at its equilibrium draught exactly, and floes at
@@ -93,8 +102,9 @@ def projected_width(m: ti.template(), a, e_local):
 
 
 @ti.func
-def drag_update(m: ti.template(), s: ti.template(), a, v, w, dt):
-    """Quadratic water drag on floe ``a`` in the plane over one step, integrated exactly.
+def drag_update(m: ti.template(), s: ti.template(), a, v, w, dt, cs, sn):
+    """Quadratic water drag on floe ``a`` in the plane over one step, integrated exactly
+    (``cs, sn``: the cosine and sine of its yaw).
 
     Translation: ``F = -1/2 rho_w (C_lin * draft * w_perp + C_skin * A) |v_r| v_r`` with
     ``v_r = v - current`` and ``w_perp`` the floe's width across ``v_r``. Over one step with the
@@ -110,7 +120,8 @@ def drag_update(m: ti.template(), s: ti.template(), a, v, w, dt):
     vn = v
     if sp > 0.0:
         e = ti.Vector([-vr[1], vr[0]]) / sp
-        el = rot(-s.psi[a], e)
+        # e turned by -psi (cos and sin are exactly even and odd: rot(-psi, e) bit for bit)
+        el = ti.Vector([cs * e[0] + sn * e[1], cs * e[1] - sn * e[0]])
         wp = projected_width(m, a, el)
         k = 0.5 * m.prm[RHO_W] * (m.prm[C_LIN] * m.prm[DRAFT] * wp + m.prm[C_SKIN] * m.area[a])
         vn = cur + vr / (1.0 + k * sp * dt * m.inv_m[a])
@@ -244,9 +255,113 @@ def immersed_moments(m: ti.template(), s: ti.template(), a, R):
 
 
 @ti.func
-def hydrostatic_load(m: ti.template(), s: ti.template(), a):
+def plan_moments(m: ti.template(), a, cs, sn, al, be, ga, t):
+    """``[int 1, int x, int y, int x^2, int x y, int y^2] dA`` over the part of floe ``a``'s
+    plan (vertices turned by the yaw, ``cs = cos psi``, ``sn = sin psi``; about the centroid)
+    where the linear function ``L(q) = al + be q_x + ga q_y`` exceeds ``t``: the convex
+    polygon clipped by the line ``L = t``, its moments by Green's theorem over the clipped
+    edges (accumulated as the clipped polygon's vertices come, none stored)."""
+    acc = ti.Vector([0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    n = m.nv[a]
+    v0 = m.verts[a, 0]
+    q0 = ti.Vector([cs * v0[0] - sn * v0[1], sn * v0[0] + cs * v0[1]])
+    f0 = al + be * q0[0] + ga * q0[1] - t
+    qk = q0
+    fk = f0
+    first = q0
+    prev = q0
+    have = 0
+    for k in range(n):
+        qn = q0
+        fn = f0
+        if k + 1 < n:
+            vn = m.verts[a, k + 1]
+            qn = ti.Vector([cs * vn[0] - sn * vn[1], sn * vn[0] + cs * vn[1]])
+            fn = al + be * qn[0] + ga * qn[1] - t
+        # emit q_k when inside, then the crossing of edge k (one inlined copy: two slots)
+        for e in ti.static(range(2)):
+            p = qk
+            emit = fk > 0.0
+            if ti.static(e == 1):
+                emit = (fk > 0.0) != (fn > 0.0)
+                p = qk + (fk / (fk - fn)) * (qn - qk)
+            if emit:
+                if have == 1:
+                    acc += green_edge(prev, p)
+                else:
+                    first = p
+                    have = 1
+                prev = p
+        qk = qn
+        fk = fn
+    if have == 1:
+        acc += green_edge(prev, first)
+    return ti.Vector([acc[0] / 2.0, acc[1] / 6.0, acc[2] / 6.0, acc[3] / 12.0, acc[4] / 24.0,
+                      acc[5] / 12.0])
+
+
+@ti.func
+def green_edge(p, q):
+    """Edge ``p -> q``'s terms of the polygon moments (:func:`plan_moments`, before their
+    common factors 1/2, 1/6, 1/6, 1/12, 1/24, 1/12)."""
+    cr = p[0] * q[1] - q[0] * p[1]
+    return cr * ti.Vector([1.0, p[0] + q[0], p[1] + q[1],
+                           p[0] * p[0] + p[0] * q[0] + q[0] * q[0],
+                           p[0] * q[1] + 2.0 * p[0] * p[1] + 2.0 * q[0] * q[1] + q[0] * p[1],
+                           p[1] * p[1] + p[1] * q[1] + q[1] * q[1]])
+
+
+@ti.func
+def linear_integrals(M, al, be, ga):
+    """From plan moments ``M`` (:func:`plan_moments`) of a region: ``int L, int x L,
+    int y L, int L^2`` over it, for ``L = al + be x + ga y``."""
+    iL = al * M[0] + be * M[1] + ga * M[2]
+    ixL = al * M[1] + be * M[3] + ga * M[4]
+    iyL = al * M[2] + be * M[4] + ga * M[5]
+    iLL = (al * al * M[0] + 2.0 * al * be * M[1] + 2.0 * al * ga * M[2] + be * be * M[3]
+           + 2.0 * be * ga * M[4] + ga * ga * M[5])
+    return iL, ixL, iyL, iLL
+
+
+@ti.func
+def immersed_moments_plan(m: ti.template(), s: ti.template(), a, R, cs, sn):
+    """:func:`immersed_moments` by the plan integral (valid while the plate's normal points
+    up, ``R[2, 2] > 0``). In the floe's frame turned by the yaw (``q``, and ``w`` across the
+    plate) a point is under water where ``w < zeta(q)``, ``zeta`` linear in ``q``
+    (``z0 + R[2, 0] q_x + R[2, 1] q_y + R[2, 2] w < 0``), so the submerged thickness of the
+    column at ``q`` is ``c = clamp(L, 0, h)`` with ``L = zeta + h/2``. With ``P0 = {L > 0}``
+    and ``P1 = {L > h}`` of the plan: ``V = int_P0 L - int_P1 (L - h)``, the same for
+    ``q V``, and ``int w dV = int (c^2 - h c) / 2 = int_P0 (L^2 - h L) / 2 - int_P1 (the
+    same)`` (the columns cut by neither face add nothing to it). Each is a moment of degree
+    <= 2 of a clipped convex polygon, so the result is exact; it is rotated to {t} with R.
+    About a fifth of the work of the face integrals for an 8-vertex floe."""
+    h = m.prm[THICK]
+    z0 = m.prm[Z_EQ] + s.z[a]
+    inz = 1.0 / R[2, 2]
+    al = -z0 * inz + 0.5 * h
+    be = -R[2, 0] * inz
+    ga = -R[2, 1] * inz
+    M0 = plan_moments(m, a, cs, sn, al, be, ga, 0.0)
+    M1 = plan_moments(m, a, cs, sn, al, be, ga, h)
+    iL0, ixL0, iyL0, iLL0 = linear_integrals(M0, al, be, ga)
+    iL1, ixL1, iyL1, iLL1 = linear_integrals(M1, al, be, ga)
+    V = iL0 - (iL1 - h * M1[0])
+    u = ti.Vector([ixL0 - (ixL1 - h * M1[1]), iyL0 - (iyL1 - h * M1[2]),
+                   0.5 * ((iLL0 - h * iL0) - (iLL1 - h * iL1))])
+    wm = R @ u
+    return ti.Vector([V, wm[0], wm[1], wm[2] + z0 * V])
+
+
+#: below this ``R[2, 2]`` (the plate tilted past 60 degrees) the face integrals are used: the
+#: plan integral divides by it
+PLAN_MIN_NZ = 0.5
+
+
+@ti.func
+def hydrostatic_load(m: ti.template(), s: ti.template(), a, cs, sn):
     """Net vertical force (N, buoyancy minus weight) and the moment of the buoyancy about the
-    centroid (horizontal components, N m, {t}) on floe ``a``."""
+    centroid (horizontal components, N m, {t}) on floe ``a`` (``cs, sn``: the cosine and sine
+    of its yaw)."""
     g = m.prm[GRAV]
     rho = m.prm[RHO_W]
     d = m.prm[DRAFT]
@@ -262,7 +377,11 @@ def hydrostatic_load(m: ti.template(), s: ti.template(), a):
         fz = rho * g * A * (sub - d)
     else:
         R = tilt_matrix(th)
-        mo = immersed_moments(m, s, a, R)
+        mo = ti.Vector([0.0, 0.0, 0.0, 0.0])
+        if R[2, 2] >= PLAN_MIN_NZ:
+            mo = immersed_moments_plan(m, s, a, R, cs, sn)
+        else:
+            mo = immersed_moments(m, s, a, R)
         fb = rho * g * mo[0]
         fz = fb - rho * g * A * d
         # buoyancy fb at (xB, yB) relative to the centroid: moment r x (0, 0, fb)
@@ -272,9 +391,10 @@ def hydrostatic_load(m: ti.template(), s: ti.template(), a):
 
 
 @ti.func
-def vertical_update(m: ti.template(), s: ti.template(), a, dt):
+def vertical_update(m: ti.template(), s: ti.template(), a, dt, cs, sn):
     """Predicted heave and tilt rates of floe ``a`` after hydrostatics, external vertical
-    load and damping over one step (see the module docstring)."""
+    load and damping over one step (see the module docstring; ``cs, sn``: the cosine and
+    sine of its yaw)."""
     vz = s.vz[a]
     wh = s.wh[a]
     im = m.inv_m[a]
@@ -289,7 +409,7 @@ def vertical_update(m: ti.template(), s: ti.template(), a, dt):
     # ... and the hydrostatic load is added whole, so that a contact holding the floe still
     # carries exactly the net buoyancy (damping a velocity the floe never reaches would
     # take a share of it away)
-    fz, mx, my = hydrostatic_load(m, s, a)
+    fz, mx, my = hydrostatic_load(m, s, a, cs, sn)
     vz = vz + dt * im * fz
     wh = wh + dt * ih * ti.Vector([mx, my])
     return vz, wh
@@ -308,6 +428,7 @@ def damping_coefficients(area, mass, j_h, inertia_h, rho_w, g, heave_zeta, tilt_
 
 
 __all__ = ["drag_update", "vertical_update", "hydrostatic_load", "immersed_moments",
+           "immersed_moments_plan", "PLAN_MIN_NZ",
            "damping_coefficients", "TILT_ARM", "HEAVE_ZETA", "TILT_ZETA"]
 
 
@@ -315,9 +436,22 @@ __all__ = ["drag_update", "vertical_update", "hydrostatic_load", "immersed_momen
 def k_hydrostatics(m: ti.template(), s: ti.template(), out: ti.types.ndarray()):
     """Test hook: ``out[a] = [F_z, M_x, M_y, V]`` of every live floe (N, N m, N m, m^3)."""
     for a in range(s.si[0]):
-        fz, mx, my = hydrostatic_load(m, s, a)
+        fz, mx, my = hydrostatic_load(m, s, a, ti.cos(s.psi[a]), ti.sin(s.psi[a]))
         mo = immersed_moments(m, s, a, tilt_matrix(s.th[a]))
         out[a, 0] = fz
         out[a, 1] = mx
         out[a, 2] = my
         out[a, 3] = mo[0]
+
+
+@ti.kernel
+def k_immersed_both_ways(m: ti.template(), s: ti.template(), out: ti.types.ndarray()):
+    """Test hook: ``out[a, 0:4]`` the face integrals (:func:`immersed_moments`) and
+    ``out[a, 4:8]`` the plan integral (:func:`immersed_moments_plan`) of every live floe."""
+    for a in range(s.si[0]):
+        R = tilt_matrix(s.th[a])
+        mf = immersed_moments(m, s, a, R)
+        mp = immersed_moments_plan(m, s, a, R, ti.cos(s.psi[a]), ti.sin(s.psi[a]))
+        for j in ti.static(range(4)):
+            out[a, j] = mf[j]
+            out[a, 4 + j] = mp[j]

@@ -141,14 +141,12 @@ from .layout import (
 # world geometry
 # =============================================================================================
 @ti.func
-def floe_world(m: ti.template(), s: ti.template(), a):
+def floe_world(m: ti.template(), s: ti.template(), a, c, sn):
     """Projected world vertices and edge normals of floe ``a`` into ``s.wv[a, :]``,
     ``s.wn[a, :]`` (a level floe: its polygon rotated and moved; a tilted one: the horizontal
-    positions of its mid-plane vertices, normals from the projected edges)."""
+    positions of its mid-plane vertices, normals from the projected edges; ``c, sn``: the
+    cosine and sine of its yaw)."""
     p = s.x[a]
-    psi = s.psi[a]
-    c = ti.cos(psi)
-    sn = ti.sin(psi)
     th = s.th[a]
     if th[0] == 0.0 and th[1] == 0.0:
         for k in range(m.nv[a]):

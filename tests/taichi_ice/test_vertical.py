@@ -23,7 +23,7 @@ from taichi_ice import (
     WaterParams,
 )
 from taichi_ice.hull import HullGeometry, edge_normals_from_slopes
-from taichi_ice.solver.hydro import k_hydrostatics
+from taichi_ice.solver.hydro import PLAN_MIN_NZ, k_hydrostatics, k_immersed_both_ways
 
 from .conftest import hand_field, square
 from .hydro_ref import hydrostatics, potential_energy
@@ -137,6 +137,66 @@ def test_exact_immersed_volume_matches_independent_integration():
         assert out[k, 0] == pytest.approx(ref[0], abs=3e-3 * W)
         assert out[k, 1] == pytest.approx(ref[1], abs=3e-3 * W * rad)
         assert out[k, 2] == pytest.approx(ref[2], abs=3e-3 * W * rad)
+    tank.close()
+
+
+def test_plan_integral_equals_the_face_integrals():
+    """The solver's two exact immersed-volume integrals, differentially: the plan integral
+    (the clipped plan's moments, used while the plate tilts less than 60 degrees) against
+    the clipped prism's face integrals, on poses that cover every way the water line can
+    cut a floe: all sides cut, the top awash on one side, the bottom out on the other,
+    both, wholly under and wholly out of the water, and level. Both are exact, so they agree to rounding: 1e-12 of the floe's volume
+    (times its radius for the first moments), about 1e4 times the double precision of
+    sums of some 100 terms of that size."""
+    rng = np.random.default_rng(11)
+    from scipy.spatial import ConvexHull
+
+    from taichi_ice.model import polygon_properties
+
+    polys, pos, heave, tilt = [], [], [], []
+    cases = [(0.0, (0.0, 0.0)), (0.5 * H, (0.0, 0.0)), (-2.0 * H, (0.0, 0.0)),
+             (2.0 * H, (0.0, 0.0))]
+    cases += [(rng.uniform(-1.2 * H, 1.2 * H), tuple(rng.uniform(-0.25, 0.25, 2)))
+              for _ in range(24)]
+    cases += [(rng.uniform(-3 * H, 3 * H), tuple(rng.uniform(-1.0, 1.0, 2)))
+              for _ in range(12)]
+    for k, (z, th) in enumerate(cases):
+        m = int(rng.integers(3, 9))
+        ang = (np.arange(m) + rng.uniform(-0.3, 0.3, m)) * 2 * np.pi / m
+        r = rng.uniform(0.15, 0.6, m)
+        p = np.column_stack([r * np.cos(ang), r * np.sin(ang)])
+        hv = p[ConvexHull(p).vertices]
+        nv = len(hv)
+        _, c, _ = polygon_properties(hv[None], np.array([nv]))
+        hv = hv - c[0]
+        polys.append(np.vstack([hv, np.repeat(hv[-1:], 8 - nv, 0)]))
+        pos.append([1.0 + 1.5 * k, -1.0])
+        heave.append(z)
+        tilt.append(th)
+    n = len(cases)
+    f = hand_field(polys, pos, angles=rng.uniform(-3, 3, n))
+    f.n_vertices = np.array([len(np.unique(p, axis=0)) for p in polys], dtype=np.int32)
+    tank = IceTank(f, None, tank=TankParams(1.5 * n + 2.0, 2.0))
+    tank.set_floe_vertical(heave=np.array(heave), tilt=np.array(tilt))
+    out = np.zeros((tank.capacity, 8))
+    k_immersed_both_ways(tank.m, tank.s, out)
+    sn = tank.snapshot()
+    seen = set()
+    for k in range(n):
+        vol = sn["area"][k] * H
+        rad = float(np.hypot(*sn["vertices_local"][k].T).max())
+        face, plan = out[k, :4], out[k, 4:]
+        scale = np.array([vol, vol * rad, vol * rad, vol * (rad + H)])
+        assert np.all(np.abs(plan - face) <= 1e-12 * scale), (k, face, plan)
+        frac = face[0] / vol
+        seen.add("out" if frac == 0.0 else "under" if frac == pytest.approx(1.0, abs=1e-15)
+                 else "cut")
+    assert seen == {"out", "under", "cut"}
+    # the level floe at equilibrium: exactly its draught's volume (both ways)
+    assert out[0, 4] == pytest.approx(sn["area"][0] * DRAFT, rel=1e-14)
+    # the steep poses reach past the plan integral's range: the solver uses the faces there
+    steep = [k for k, (_, th) in enumerate(cases) if math.cos(math.hypot(*th)) < PLAN_MIN_NZ]
+    assert steep
     tank.close()
 
 
