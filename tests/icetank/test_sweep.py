@@ -83,6 +83,29 @@ def test_shipped_example_sweep_is_valid():
     assert len(make_cases(spec)) == 2 * 2 * 2
 
 
+@pytest.mark.parametrize("name,scenario,n_cases,varied", [
+    ("case2_tolerance_seeds.toml", "case2.toml", 2 * 6, "solver.tolerance"),
+    ("case2_dt_seeds.toml", "case2.toml", 2 * 5, "solver.dt"),
+])
+def test_shipped_study_sweeps_are_valid(name, scenario, n_cases, varied):
+    """The README's seed studies load, resolve to the shipped scenario and vary what they
+    say; every case's scenario validates (a dt the control period is no multiple of would
+    not)."""
+    from icetank.scenario import load_scenario
+    from icetank.sweep import load_sweep
+
+    spec = load_sweep(DATA.parent / "sweeps" / name)
+    assert Path(spec.scenario).resolve() == (DATA / scenario).resolve()
+    cases = make_cases(spec)
+    assert len(cases) == n_cases
+    values = set()
+    for c in cases:
+        sc = load_scenario(spec.scenario, list(c.overrides))
+        section, key = varied.split(".")
+        values.add(getattr(getattr(sc, section), key))
+    assert len(values) == 2
+
+
 def test_case_key_is_a_hash_of_the_resolved_scenario():
     """Two spellings of the same scenario share a key; any changed value changes it."""
     a = make_case("tow", EXP, ["run.duration=4.0", "ice.seed=2"])
