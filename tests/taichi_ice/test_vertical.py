@@ -96,6 +96,24 @@ def test_disturbed_floe_settles_to_its_draught_and_sleeps():
 
 
 # ---- hydrostatics: differential test against the numpy reference ---------------------------
+def random_floe(rng, r_lo, r_hi):
+    """A convex polygon of 3-8 vertices jittered from regular (radii in [r_lo, r_hi]: no
+    slivers), about its centroid, padded to 8 rows by repeating its last vertex."""
+    from scipy.spatial import ConvexHull
+
+    from taichi_ice.model import polygon_properties
+
+    m = int(rng.integers(3, 9))
+    ang = (np.arange(m) + rng.uniform(-0.3, 0.3, m)) * 2 * np.pi / m
+    r = rng.uniform(r_lo, r_hi, m)
+    p = np.column_stack([r * np.cos(ang), r * np.sin(ang)])
+    hv = p[ConvexHull(p).vertices]
+    nv = len(hv)
+    _, c, _ = polygon_properties(hv[None], np.array([nv]))
+    hv = hv - c[0]
+    return np.vstack([hv, np.repeat(hv[-1:], 8 - nv, 0)])
+
+
 def test_exact_immersed_volume_matches_independent_integration():
     rng = np.random.default_rng(3)
     n = 12
@@ -103,19 +121,7 @@ def test_exact_immersed_volume_matches_independent_integration():
     for k in range(n):
         # convex polygons of 3-8 vertices, jittered from regular (no slivers: the
         # reference's grid resolves them)
-        m = rng.integers(3, 9)
-        ang = (np.arange(m) + rng.uniform(-0.3, 0.3, m)) * 2 * np.pi / m
-        r = rng.uniform(0.2, 0.35, m)
-        p = np.column_stack([r * np.cos(ang), r * np.sin(ang)])
-        from scipy.spatial import ConvexHull
-
-        hv = p[ConvexHull(p).vertices]
-        from taichi_ice.model import polygon_properties
-
-        nv = len(hv)
-        _, c, _ = polygon_properties(hv[None], np.array([nv]))
-        hv = hv - c[0]
-        polys.append(np.vstack([hv, np.repeat(hv[-1:], 8 - nv, 0)]))
+        polys.append(random_floe(rng, 0.2, 0.35))
         pos.append([1.0 + k, -1.0])
     f = hand_field(polys, pos, angles=rng.uniform(-3, 3, n))
     f.n_vertices = np.array([len(np.unique(p, axis=0)) for p in polys], dtype=np.int32)
@@ -145,14 +151,11 @@ def test_plan_integral_equals_the_face_integrals():
     (the clipped plan's moments, used while the plate tilts less than 60 degrees) against
     the clipped prism's face integrals, on poses that cover every way the water line can
     cut a floe: all sides cut, the top awash on one side, the bottom out on the other,
-    both, wholly under and wholly out of the water, and level. Both are exact, so they agree to rounding: 1e-12 of the floe's volume
+    both, wholly under and wholly out of the water, and level. Both are exact, so they
+    agree to rounding: 1e-12 of the floe's volume
     (times its radius for the first moments), about 1e4 times the double precision of
     sums of some 100 terms of that size."""
     rng = np.random.default_rng(11)
-    from scipy.spatial import ConvexHull
-
-    from taichi_ice.model import polygon_properties
-
     polys, pos, heave, tilt = [], [], [], []
     cases = [(0.0, (0.0, 0.0)), (0.5 * H, (0.0, 0.0)), (-2.0 * H, (0.0, 0.0)),
              (2.0 * H, (0.0, 0.0))]
@@ -161,15 +164,7 @@ def test_plan_integral_equals_the_face_integrals():
     cases += [(rng.uniform(-3 * H, 3 * H), tuple(rng.uniform(-1.0, 1.0, 2)))
               for _ in range(12)]
     for k, (z, th) in enumerate(cases):
-        m = int(rng.integers(3, 9))
-        ang = (np.arange(m) + rng.uniform(-0.3, 0.3, m)) * 2 * np.pi / m
-        r = rng.uniform(0.15, 0.6, m)
-        p = np.column_stack([r * np.cos(ang), r * np.sin(ang)])
-        hv = p[ConvexHull(p).vertices]
-        nv = len(hv)
-        _, c, _ = polygon_properties(hv[None], np.array([nv]))
-        hv = hv - c[0]
-        polys.append(np.vstack([hv, np.repeat(hv[-1:], 8 - nv, 0)]))
+        polys.append(random_floe(rng, 0.15, 0.6))
         pos.append([1.0 + 1.5 * k, -1.0])
         heave.append(z)
         tilt.append(th)
