@@ -128,6 +128,10 @@ class Model:
         self.hull_n3 = ti.Vector.field(3, float, shape=kh)
         #: corner descent: the hull's corner line at waterline vertex k is w_k + z cd_k ({b})
         self.hull_cd = ti.Vector.field(2, float, shape=kh)
+        #: the order in which the narrow phase's first hull test visits the faces
+        #: (:func:`.solver.narrowphase.hull_near`): the faces facing the 8 compass directions
+        #: of {b} first, so that a floe away from the hull is ruled out in one or two faces
+        self.hull_ord = ti.field(ti.i32, shape=kh)
         self.prm = ti.field(float, shape=K.N_PRM)
         self.gi = ti.field(ti.i32, shape=K.N_GI)
         self.ncells_f = ti.field(ti.i32, shape=())

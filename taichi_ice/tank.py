@@ -154,6 +154,24 @@ _POOL: dict = {}
 POOL_MIN_CAPACITY = 8192
 
 
+def _hull_face_order(normals: np.ndarray, cap: int) -> np.ndarray:
+    """The order in which :func:`.solver.narrowphase.hull_near` visits the hull's faces
+    (plan normals ``normals``, (kh, 2), {b}): for each of the 8 compass directions the face
+    whose normal is nearest it (first those along and across the hull), then every other
+    face in index order; padded with 0 to ``cap`` entries. Any order gives the same
+    results; this one rules out a floe away from the hull in one or two faces."""
+    kh = normals.shape[0]
+    order: list[int] = []
+    for ang in np.deg2rad([0.0, 180.0, 90.0, -90.0, 45.0, 135.0, -45.0, -135.0]):
+        k = int(np.argmax(normals @ np.array([np.cos(ang), np.sin(ang)])))
+        if k not in order:
+            order.append(k)
+    order += [k for k in range(kh) if k not in order]
+    out = np.zeros(cap, dtype=np.int32)
+    out[:kh] = order
+    return out
+
+
 def _bucket(n: int, lo: int = 64) -> int:
     return max(lo, 1 << (int(n) - 1).bit_length())
 
@@ -374,6 +392,7 @@ class IceTank:
         cdp = np.zeros((kh_cap, 2))
         cdp[:kh] = hull_corners(hv, hn3)
         m.hull_cd.from_numpy(cdp)
+        m.hull_ord.from_numpy(_hull_face_order(hnp[:kh], kh_cap))
         prm = np.zeros(K.N_PRM)
         fr = self.friction
         prm[K.DT] = S.dt

@@ -630,16 +630,74 @@ def hull_distance(m: ti.template(), s: ti.template(), p):
 
 
 @ti.func
+def hull_near(m: ti.template(), s: ti.template(), p, r, h, margin):
+    """Whether the test ``phi - r - h <= margin`` holds, ``phi`` being the distance bound
+    of :func:`hull_distance` at ``p``, and if it does the face of the largest term.
+
+    ``phi`` is the largest of the bottom's and the faces' terms, and ``x - r - h`` rounds
+    monotonically in ``x``, so the test holds exactly when it holds for every term: the
+    faces are visited in the order ``m.hull_ord`` (the faces facing the 8 compass
+    directions first) and the search stops at the first term that fails it (with the exact
+    shortcuts off, ``m.gi[SKIP_STILL]`` 0, every face is visited). A point away from the
+    hull is then ruled out in one or two faces instead of all of them; the answer is bit for
+    bit that of the full search. Returns ``(near, kg)``; ``kg`` (``KH``: the
+    bottom) is a face of the largest term when ``near``."""
+    H = s.hull_index
+    KHn = m.gi[KH]
+    every = m.gi[SKIP_STILL] == 0  # the exact shortcuts off: every face visited
+    best = -p[2] - m.prm[HULL_D]
+    kb = KHn
+    near = best - r - h <= margin
+    i = 0
+    while i < KHn and (near or every):
+        k = m.hull_ord[i]
+        w = s.wv[H, k]
+        n3 = s.hn3w[k]
+        d = n3[0] * (p[0] - w[0]) + n3[1] * (p[1] - w[1]) + n3[2] * p[2]
+        if d > best:
+            best = d
+            kb = k
+        near = near and d - r - h <= margin
+        i += 1
+    return near, kb
+
+
+@ti.func
+def hull_clear(m: ti.template(), s: ti.template(), p, kg, margin):
+    """Whether the 3-D point ``p`` is certainly farther than ``margin`` from the hull solid,
+    judged on face ``kg`` alone (``KH``: the bottom): :func:`hull_distance` is the largest
+    of these terms, computed with the same expressions, so a term above ``margin`` makes its
+    ``phi > margin`` (the point then gives no contact; the test that it replaces would have
+    said the same)."""
+    H = s.hull_index
+    d = -p[2] - m.prm[HULL_D]
+    if kg < m.gi[KH]:
+        w = s.wv[H, kg]
+        n3 = s.hn3w[kg]
+        d = n3[0] * (p[0] - w[0]) + n3[1] * (p[1] - w[1]) + n3[2] * p[2]
+    return d > margin
+
+
+@ti.func
 def hull_contacts(m: ti.template(), s: ti.template(), a, ca, serial: ti.template()):
     """Floe ``a`` against the 3-D hull: prism corners against the hull faces and bottom,
-    sharp hull corners against the floe's faces (module docstring)."""
+    sharp hull corners against the floe's faces (module docstring).
+
+    The candidates are tested in the order of their contact keys ``q`` (the prism corners,
+    then each floe edge against the hull's corner lines, then the hull's bottom corners), so
+    the contacts are written in that order. Exact shortcuts: a floe whose centre is away
+    from the hull is ruled out in a face or two (:func:`hull_near`); a prism corner whose
+    distance from the face of the largest term at the floe's centre (``k0``) alone exceeds
+    the margin is not searched over every face (:func:`hull_clear`); a floe edge's end
+    points are placed once for all the corner lines near the floe, and only those lines
+    are visited."""
     margin = m.prm[MARGIN]
     H = s.hull_index
     h = m.prm[THICK]
     zc = m.prm[Z_EQ] + s.z[a]
     c0 = ti.Vector([s.x[a][0], s.x[a][1], zc])
-    phi0, _k0 = hull_distance(m, s, c0)
-    if phi0 - m.radius[a] - h <= margin:
+    near0, k0 = hull_near(m, s, c0, m.radius[a], h, margin)
+    if near0:
         mu_s = m.prm[MUS_IV]
         mu_d = m.prm[MUD_IV]
         R = tilt_matrix(s.th[a])
@@ -648,9 +706,9 @@ def hull_contacts(m: ti.template(), s: ti.template(), a, ca, serial: ti.template
         sn = ti.sin(ps)
         D = m.prm[HULL_D]
         KHn = m.gi[KH]
-        # candidates (one write_contact): the 2 nv prism corners against the hull's faces; the
-        # floe's 2 nv top and bottom edges against the hull's corner lines (edge-edge); the
-        # hull's bottom corners against the floe's top face
+        # key ranges: the 2 nv prism corners against the hull's faces [0, n1); the floe's
+        # 2 nv top and bottom edges against the hull's corner lines (edge-edge) [n1, n2); the
+        # hull's bottom corners against the floe's top face [n2, n2 + KHn)
         n1 = 2 * ca
         n2 = n1 + 2 * ca * KHn
         # the hull corner lines and bottom corners that can touch this floe at all (bit j of
@@ -663,6 +721,7 @@ def hull_contacts(m: ti.template(), s: ti.template(), a, ca, serial: ti.template
         reach = m.radius[a] + 0.5 * h + ti.max(h, margin) + SAT_SLACK
         near = ti.cast(-1, ti.i64)
         nearb = ti.cast(-1, ti.i64)
+        kg = k0
         if KHn <= 62 and m.gi[SKIP_STILL] == 1:
             near = ti.cast(0, ti.i64)
             nearb = ti.cast(0, ti.i64)
@@ -678,7 +737,18 @@ def hull_contacts(m: ti.template(), s: ti.template(), a, ca, serial: ti.template
                 dc = bc - ti.Vector([c0[0], c0[1]])
                 if dc.norm_sqr() <= rb2:
                     nearb |= ti.cast(1, ti.i64) << j
-        for q in range(n2 + KHn):
+        else:
+            kg = -1  # no shortcut: every corner searched over every face
+        # one loop over the keys q (one inlined copy of write_contact): the prism corners
+        # [0, n1); edge e against corner line j at q = n1 + e KHn + j, only the lines near the
+        # floe, with edge e's end points placed once; the bottom corners [n2, n2 + KHn)
+        P0 = c0
+        u = ti.Vector([0.0, 0.0, 0.0])
+        e = 0
+        j = 0
+        e_placed = -1
+        q = 0
+        while q < n2 + KHn:
             hit = 0
             n = ti.Vector([0.0, 0.0, -1.0])
             pc = c0
@@ -691,73 +761,75 @@ def hull_contacts(m: ti.template(), s: ti.template(), a, ca, serial: ti.template
                 v = m.verts[a, k]
                 r = R @ ti.Vector([cs * v[0] - sn * v[1], sn * v[0] + cs * v[1], zz])
                 p = c0 + r
-                phi, kf = hull_distance(m, s, p)
-                if phi <= margin:
-                    hit = 1
-                    if kf < KHn:
-                        n = s.hn3w[kf]
-                    pc = p - 0.5 * phi * n
-                    sep = phi
+                if kg < 0 or not hull_clear(m, s, p, kg, margin):
+                    phi, kf = hull_distance(m, s, p)
+                    if phi <= margin:
+                        hit = 1
+                        if kf < KHn:
+                            n = s.hn3w[kf]
+                        pc = p - 0.5 * phi * n
+                        sep = phi
             elif q < n2:
-                if (near >> ti.min((q - n1) % KHn, 62)) & 1 == 1:
-                    qq = q - n1
-                    e = qq // KHn  # floe edge: vertex e // 2 -> next, top (e odd) or bottom
-                    j = qq % KHn  # hull corner line at waterline vertex j
+                if e != e_placed:  # floe edge e: vertex e // 2 -> next, top (e odd) or bottom
+                    e_placed = e
                     k = e // 2
                     zz = -0.5 * h
                     if e % 2 == 1:
                         zz = 0.5 * h
                     v0 = m.verts[a, k]
                     v1 = m.verts[a, (k + 1) % ca]
-                    P0 = c0 + R @ ti.Vector([cs * v0[0] - sn * v0[1], sn * v0[0] + cs * v0[1], zz])
-                    P1 = c0 + R @ ti.Vector([cs * v1[0] - sn * v1[1], sn * v1[0] + cs * v1[1], zz])
+                    P0 = c0 + R @ ti.Vector([cs * v0[0] - sn * v0[1], sn * v0[0] + cs * v0[1],
+                                             zz])
+                    P1 = c0 + R @ ti.Vector([cs * v1[0] - sn * v1[1], sn * v1[0] + cs * v1[1],
+                                             zz])
                     u = P1 - P0
-                    wj = s.wv[H, j]
-                    cdj = s.hcw[j]
-                    vv = ti.Vector([cdj[0], cdj[1], 1.0])
-                    Q0 = ti.Vector([wj[0], wj[1], 0.0])
-                    nn = u.cross(vv)
-                    ln = nn.norm()
-                    # out of the hull at that corner: the sum of its two faces' 3-D normals
-                    o = s.hn3w[j] + s.hn3w[(j + KHn - 1) % KHn]
-                    on = ln * o.norm()
-                    # skip an edge nearly parallel to the corner line, or one whose normal is
-                    # nearly tangent to both faces (its orientation would be ill-defined)
-                    if ln > 1.0e-9 * u.norm() * vv.norm() and ti.abs(nn.dot(o)) > 0.1 * on:
-                        nn = nn / ln
-                        if nn.dot(o) < 0.0:
-                            nn = -nn
-                        # closest points of the segment P0 + s u and the line Q0 + t vv
-                        w0 = P0 - Q0
-                        aa = u.dot(u)
-                        bb = u.dot(vv)
-                        cc = vv.dot(vv)
-                        dd = u.dot(w0)
-                        ee = vv.dot(w0)
-                        den = aa * cc - bb * bb
-                        sp = (bb * ee - cc * dd) / den
-                        tp = (aa * ee - bb * dd) / den
-                        if 0.0 <= sp <= 1.0 and -D <= tp:
-                            pf = P0 + sp * u
-                            ph = Q0 + tp * vv
-                            d = nn.dot(pf - ph)
-                            if -h <= d <= margin:
-                                phi, _kf = hull_distance(m, s, pf)
-                                if phi <= margin:
-                                    hit = 1
-                                    n = nn
-                                    # the floe point is inside the hull by no more than -phi
-                                    # (exact for a convex solid): never report a deeper overlap
-                                    sep = ti.max(d, phi)
-                                    pc = 0.5 * (pf + ph)
+                # hull corner line j at its waterline vertex (one near the floe)
+                wj = s.wv[H, j]
+                cdj = s.hcw[j]
+                vv = ti.Vector([cdj[0], cdj[1], 1.0])
+                Q0 = ti.Vector([wj[0], wj[1], 0.0])
+                nn = u.cross(vv)
+                ln = nn.norm()
+                # out of the hull at that corner: the sum of its two faces' 3-D normals
+                o = s.hn3w[j] + s.hn3w[(j + KHn - 1) % KHn]
+                on = ln * o.norm()
+                # skip an edge nearly parallel to the corner line, or one whose normal is
+                # nearly tangent to both faces (its orientation would be ill-defined)
+                if ln > 1.0e-9 * u.norm() * vv.norm() and ti.abs(nn.dot(o)) > 0.1 * on:
+                    nn = nn / ln
+                    if nn.dot(o) < 0.0:
+                        nn = -nn
+                    # closest points of the segment P0 + s u and the line Q0 + t vv
+                    w0 = P0 - Q0
+                    aa = u.dot(u)
+                    bb = u.dot(vv)
+                    cc = vv.dot(vv)
+                    dd = u.dot(w0)
+                    ee = vv.dot(w0)
+                    den = aa * cc - bb * bb
+                    sp = (bb * ee - cc * dd) / den
+                    tp = (aa * ee - bb * dd) / den
+                    if 0.0 <= sp <= 1.0 and -D <= tp:
+                        pf = P0 + sp * u
+                        ph = Q0 + tp * vv
+                        d = nn.dot(pf - ph)
+                        if -h <= d <= margin:
+                            phi, _kf = hull_distance(m, s, pf)
+                            if phi <= margin:
+                                hit = 1
+                                n = nn
+                                # the floe point is inside the hull by no more than -phi
+                                # (exact for a convex solid): never report a deeper overlap
+                                sep = ti.max(d, phi)
+                                pc = 0.5 * (pf + ph)
             else:
-                if (nearb >> ti.min(q - n2, 62)) & 1 == 1:
+                jb = q - n2
+                if (nearb >> ti.min(jb, 62)) & 1 == 1:
                     # a bottom corner of the hull against the floe's top face
-                    j = q - n2
-                    bc = s.wv[H, j] - D * s.hcw[j]
+                    bc = s.wv[H, jb] - D * s.hcw[jb]
                     best = -BIG
-                    for e in range(ca):
-                        best = ti.max(best, s.wn[a, e].dot(bc - s.wv[a, e]))
+                    for e2 in range(ca):
+                        best = ti.max(best, s.wn[a, e2].dot(bc - s.wv[a, e2]))
                     if best <= 0.0:
                         zt = mid_height(m, s, a, bc) + 0.5 * h
                         d = -D - zt
@@ -770,6 +842,24 @@ def hull_contacts(m: ti.template(), s: ti.template(), a, ca, serial: ti.template
             if hit == 1:
                 write_contact(m, s, a, H, n, pc, sep, 0.0, 1, mu_s, mu_d,
                               ((H + 2) * 2048 + q) * 2, 1, pc, serial)
+            # the next key
+            if q < n1 - 1 or q >= n2:
+                q += 1
+            else:  # the next near corner line, of this edge or of the next (none: on to n2)
+                if q >= n1:
+                    j += 1
+                if near == 0:
+                    e = 2 * ca
+                    j = 0
+                while e < 2 * ca:
+                    if j >= KHn:
+                        j = 0
+                        e += 1
+                    elif (near >> ti.min(j, 62)) & 1 == 1:
+                        break
+                    else:
+                        j += 1
+                q = n1 + e * KHn + j
 
 
 # =============================================================================================
@@ -972,3 +1062,27 @@ def narrow_floe(m: ti.template(), s: ti.template(), a, serial: ti.template()):
             wall_contacts(m, s, a, ca, wn, d0, margin, wl, serial)
     if ti.static(serial):
         s.si[N_CTOP] = s.si[N_CTOP] + s.cn[a]  # the next floe's records follow these
+
+
+@ti.kernel
+def k_hull_near_both_ways(m: ti.template(), s: ti.template(), p: ti.types.ndarray(),
+                          r: ti.types.ndarray(), h: float, margin: float,
+                          out: ti.types.ndarray()):
+    """Test hook: for each 3-D point ``p[i]`` ({t}) and radius ``r[i]``, the answer of
+    :func:`hull_near` (``out[i, 0]``), that of the full search ``phi - r - h <= margin``
+    (``out[i, 1]``), ``phi`` (``out[i, 2]``) and the term of the face :func:`hull_near`
+    returned (``out[i, 3]``; the bottom's for ``KH``)."""
+    H = s.hull_index
+    for i in range(p.shape[0]):
+        q = ti.Vector([p[i, 0], p[i, 1], p[i, 2]])
+        near, kb = hull_near(m, s, q, r[i], h, margin)
+        phi, _kf = hull_distance(m, s, q)
+        term = -q[2] - m.prm[HULL_D]
+        if kb < m.gi[KH]:
+            w = s.wv[H, kb]
+            n3 = s.hn3w[kb]
+            term = n3[0] * (q[0] - w[0]) + n3[1] * (q[1] - w[1]) + n3[2] * q[2]
+        out[i, 0] = 1.0 if near else 0.0
+        out[i, 1] = 1.0 if phi - r[i] - h <= margin else 0.0
+        out[i, 2] = phi
+        out[i, 3] = term

@@ -506,3 +506,49 @@ def test_hull_contact_filter_is_exact():
         assert np.array_equal(c1[k], c0[k]), k
     for k in ("position_t", "angle", "velocity_t", "omega", "heave", "roll", "pitch"):
         assert np.array_equal(s1[k], s0[k]), k
+
+
+def test_hull_near_answers_as_the_full_search():
+    """The narrow phase's first hull test stops at the first face that rules a floe out
+    (narrowphase.hull_near, faces in the order of the model's hull_ord). Differential test
+    against the full search over every face (hull_distance): 4 000 points round and under
+    the flared drillship (a rotated, moved hull), at radii drawn at random and at radii that
+    put the test on its boundary (r = phi - h - margin, to the last bit either side). The
+    two answers must agree exactly, and for every point that passes, the face returned must
+    attain phi exactly. Every face is visited only once in the order (a permutation)."""
+    import taichi_ice.kernels as K
+    from taichi_ice.hull import drillship_hull
+    from taichi_ice.solver.narrowphase import k_hull_near_both_ways
+
+    hull = drillship_hull()
+    kh = len(hull.vertices_b)
+    f = hand_field([square(0.2)], np.array([[2.0, -2.0]]))
+    tank = IceTank(f, hull, tank=TankParams(14.0, 6.0), solver=SolverParams())
+    order = tank.m.hull_ord.to_numpy()
+    assert sorted(order[:kh].tolist()) == list(range(kh))
+    tank.reset_vessel([7.0, -3.0, 0.7], [0.0, 0.0, 0.0], mode="towing")
+    tank.advance(tank.solver.dt)  # places the hull's faces in {t}
+    rng = np.random.default_rng(11)
+    n = 4000
+    p = np.column_stack([rng.uniform(2.0, 12.0, n), rng.uniform(-5.5, -0.5, n),
+                         rng.uniform(-0.6, 0.1, n)])
+    r = rng.uniform(0.0, 0.8, n)
+    h = float(tank.m.prm[K.THICK])
+    margin = float(tank.m.prm[K.MARGIN])
+    out = np.zeros((n, 4))
+    k_hull_near_both_ways(tank.m, tank.s, p, r, h, margin, out)
+    assert np.array_equal(out[:, 0], out[:, 1])
+    assert 0.1 * n < out[:, 0].sum() < 0.9 * n, out[:, 0].sum()
+    passed = out[:, 0] == 1.0
+    assert np.array_equal(out[passed, 3], out[passed, 2])
+    # on the boundary: r = phi with the margin set to -h, so that the full search's test
+    # holds with equality, (phi - phi) - h == -h, and each face's term d <= phi gives
+    # (d - phi) - h <= -h, with equality at a face attaining phi; then r one ulp either side
+    phi = out[:, 2].copy()
+    for rr in (phi, np.nextafter(phi, np.inf), np.nextafter(phi, -np.inf)):
+        ob = np.zeros((n, 4))
+        k_hull_near_both_ways(tank.m, tank.s, p, rr, h, -h, ob)
+        assert np.array_equal(ob[:, 0], ob[:, 1])
+    k_hull_near_both_ways(tank.m, tank.s, p, phi, h, -h, ob)
+    assert ob[:, 0].all()  # every point passes with equality
+    assert np.array_equal(ob[:, 3], phi)
