@@ -613,16 +613,26 @@ def wall_contacts(m: ti.template(), s: ti.template(), a, ca, n2, d0, margin, wl,
 
 
 @ti.func
+def hull_term(m: ti.template(), s: ti.template(), p, k):
+    """The signed distance of the 3-D point ``p`` from the plane of hull face ``k`` (``KH``:
+    the bottom): the terms of which :func:`hull_distance` takes the largest (one
+    expression, so that :func:`hull_near` and :func:`hull_clear` compare the same bits)."""
+    d = -p[2] - m.prm[HULL_D]
+    if k < m.gi[KH]:
+        w = s.wv[s.hull_index, k]
+        n3 = s.hn3w[k]
+        d = n3[0] * (p[0] - w[0]) + n3[1] * (p[1] - w[1]) + n3[2] * p[2]
+    return d
+
+
+@ti.func
 def hull_distance(m: ti.template(), s: ti.template(), p):
     """Signed distance bound ``phi`` of the 3-D point ``p`` from the hull solid and the face
     that attains it (``KH`` = the bottom)."""
-    H = s.hull_index
-    best = -p[2] - m.prm[HULL_D]
+    best = hull_term(m, s, p, m.gi[KH])
     kb = m.gi[KH]
     for k in range(m.gi[KH]):
-        w = s.wv[H, k]
-        n3 = s.hn3w[k]
-        d = n3[0] * (p[0] - w[0]) + n3[1] * (p[1] - w[1]) + n3[2] * p[2]
+        d = hull_term(m, s, p, k)
         if d > best:
             best = d
             kb = k
@@ -642,18 +652,15 @@ def hull_near(m: ti.template(), s: ti.template(), p, r, h, margin):
     hull is then ruled out in one or two faces instead of all of them; the answer is bit for
     bit that of the full search. Returns ``(near, kg)``; ``kg`` (``KH``: the
     bottom) is a face of the largest term when ``near``."""
-    H = s.hull_index
     KHn = m.gi[KH]
     every = m.gi[SKIP_STILL] == 0  # the exact shortcuts off: every face visited
-    best = -p[2] - m.prm[HULL_D]
+    best = hull_term(m, s, p, KHn)
     kb = KHn
     near = best - r - h <= margin
     i = 0
     while i < KHn and (near or every):
         k = m.hull_ord[i]
-        w = s.wv[H, k]
-        n3 = s.hn3w[k]
-        d = n3[0] * (p[0] - w[0]) + n3[1] * (p[1] - w[1]) + n3[2] * p[2]
+        d = hull_term(m, s, p, k)
         if d > best:
             best = d
             kb = k
@@ -666,16 +673,9 @@ def hull_near(m: ti.template(), s: ti.template(), p, r, h, margin):
 def hull_clear(m: ti.template(), s: ti.template(), p, kg, margin):
     """Whether the 3-D point ``p`` is certainly farther than ``margin`` from the hull solid,
     judged on face ``kg`` alone (``KH``: the bottom): :func:`hull_distance` is the largest
-    of these terms, computed with the same expressions, so a term above ``margin`` makes its
-    ``phi > margin`` (the point then gives no contact; the test that it replaces would have
-    said the same)."""
-    H = s.hull_index
-    d = -p[2] - m.prm[HULL_D]
-    if kg < m.gi[KH]:
-        w = s.wv[H, kg]
-        n3 = s.hn3w[kg]
-        d = n3[0] * (p[0] - w[0]) + n3[1] * (p[1] - w[1]) + n3[2] * p[2]
-    return d > margin
+    of the :func:`hull_term` s, so a term above ``margin`` makes its ``phi > margin`` (the
+    point then gives no contact; the test that it replaces would have said the same)."""
+    return hull_term(m, s, p, kg) > margin
 
 
 @ti.func
@@ -1072,17 +1072,11 @@ def k_hull_near_both_ways(m: ti.template(), s: ti.template(), p: ti.types.ndarra
     :func:`hull_near` (``out[i, 0]``), that of the full search ``phi - r - h <= margin``
     (``out[i, 1]``), ``phi`` (``out[i, 2]``) and the term of the face :func:`hull_near`
     returned (``out[i, 3]``; the bottom's for ``KH``)."""
-    H = s.hull_index
     for i in range(p.shape[0]):
         q = ti.Vector([p[i, 0], p[i, 1], p[i, 2]])
         near, kb = hull_near(m, s, q, r[i], h, margin)
         phi, _kf = hull_distance(m, s, q)
-        term = -q[2] - m.prm[HULL_D]
-        if kb < m.gi[KH]:
-            w = s.wv[H, kb]
-            n3 = s.hn3w[kb]
-            term = n3[0] * (q[0] - w[0]) + n3[1] * (q[1] - w[1]) + n3[2] * q[2]
         out[i, 0] = 1.0 if near else 0.0
         out[i, 1] = 1.0 if phi - r[i] - h <= margin else 0.0
         out[i, 2] = phi
-        out[i, 3] = term
+        out[i, 3] = hull_term(m, s, q, kb)
