@@ -164,6 +164,7 @@ def tank_params(sc: Scenario) -> dict:
                                 cpu_pipeline=sc.solver.cpu_pipeline,
                                 cpu_pipeline_auto=sc.solver.cpu_pipeline_auto,
                                 vertical=sc.solver.vertical,
+                                contact_margin=sc.solver.contact_margin,
                                 breaking_load_time=sc.solver.breaking_load_time,
                                 max_tilt_deg=sc.solver.max_tilt_deg,
                                 arch=sc.solver.arch, precision=sc.solver.precision),

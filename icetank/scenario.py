@@ -272,6 +272,11 @@ class Solver:
     vertical: bool = spec(
         True, doc="floes move in heave, roll and pitch with hydrostatics (false: locked to the "
         "plane, the planar solver, for comparisons)")
+    contact_margin: float = spec(
+        0.002, "m", "speculative contact distance: bodies closer than this get a contact that "
+        "stops them at touch; it should cover the closing distance of one step (the default "
+        "is 0.2 m/s, the case studies' largest ice drift, times the default 0.01 s)",
+        lo=0.0, hi=0.05)
     breaking_load_time: float = spec(
         0.05, "s", "averaging time of the bending load that breaks a floe", lo=0.0,
         lo_open=True, hi=10.0)

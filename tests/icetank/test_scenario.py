@@ -93,6 +93,19 @@ def test_pipeline_choice_key_reaches_the_tank(tmp_path):
     assert not tank_params(off)["solver"].cpu_pipeline_auto
 
 
+def test_contact_margin_key_reaches_the_tank_and_defaults_to_the_solvers():
+    """``solver.contact_margin`` reaches the tank's solver parameters, and a scenario that
+    does not set it gets the solver's own default (2 mm), so the key changes no shipped run."""
+    import taichi_ice as tic
+    from icetank.build import tank_params
+
+    sc = load_scenario(DATA / "case2.toml", ["solver.contact_margin=0.005"])
+    assert tank_params(sc)["solver"].contact_margin == 0.005
+    for name in ("exp4100", "case1", "case2"):
+        solver = tank_params(load_scenario(DATA / f"{name}.toml"))["solver"]
+        assert solver.contact_margin == tic.SolverParams().contact_margin == 0.002
+
+
 @pytest.mark.parametrize(
     "text, key, allowed",
     [
@@ -109,6 +122,8 @@ def test_pipeline_choice_key_reaches_the_tank(tmp_path):
         ("[solver]\ntolerance = 0.05", "solver.tolerance", "[0, 0.01]"),
         ("[solver]\ntolerance = -1e-4", "solver.tolerance", "[0, 0.01]"),
         ("[solver]\nscheme = 'gs'", "solver.scheme", "'jacobi', 'gauss-seidel'"),
+        ("[solver]\ncontact_margin = 0.1", "solver.contact_margin", "[0, 0.05]"),
+        ("[solver]\ncontact_margin = -0.001", "solver.contact_margin", "[0, 0.05]"),
         ("[vessel]\nmass = [2535.0, 0.0, 8485.0]", "vessel.mass[1]", "(0, inf)"),
     ],
 )

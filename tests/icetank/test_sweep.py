@@ -84,13 +84,16 @@ def test_shipped_example_sweep_is_valid():
 
 
 @pytest.mark.parametrize("name,scenario,n_cases,varied", [
-    ("case2_tolerance_seeds.toml", "case2.toml", 2 * 6, "solver.tolerance"),
-    ("case2_dt_seeds.toml", "case2.toml", 2 * 5, "solver.dt"),
+    ("case2_tolerance_seeds.toml", "case2.toml", 2 * 6, {"solver.tolerance": {0.0, 1e-4}}),
+    ("case2_dt_seeds.toml", "case2.toml", 2 * 5, {"solver.dt": {0.01, 0.025}}),
+    ("case2_dt_margin_seeds.toml", "case2.toml", 2 * 8,
+     {"solver.dt": {0.025, 0.01}, "solver.contact_margin": {0.005}}),
+    ("case2_dt_fine_seeds.toml", "case2.toml", 5, {"solver.dt": {0.005}}),
 ])
 def test_shipped_study_sweeps_are_valid(name, scenario, n_cases, varied):
-    """The README's seed studies load, resolve to the shipped scenario and vary what they
-    say; every case's scenario validates (a dt the control period is no multiple of would
-    not)."""
+    """The README's seed studies load, resolve to the shipped scenario and set what they
+    say in every case; every case's scenario validates (a dt the control period is no
+    multiple of would not)."""
     from icetank.scenario import load_scenario
     from icetank.sweep import load_sweep
 
@@ -98,12 +101,13 @@ def test_shipped_study_sweeps_are_valid(name, scenario, n_cases, varied):
     assert Path(spec.scenario).resolve() == (DATA / scenario).resolve()
     cases = make_cases(spec)
     assert len(cases) == n_cases
-    values = set()
+    values = {k: set() for k in varied}
     for c in cases:
         sc = load_scenario(spec.scenario, list(c.overrides))
-        section, key = varied.split(".")
-        values.add(getattr(getattr(sc, section), key))
-    assert len(values) == 2
+        for k in varied:
+            section, key = k.split(".")
+            values[k].add(getattr(getattr(sc, section), key))
+    assert values == varied
 
 
 def test_case_key_is_a_hash_of_the_resolved_scenario():
