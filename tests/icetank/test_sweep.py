@@ -88,7 +88,8 @@ def test_shipped_example_sweep_is_valid():
     ("case2_dt_seeds.toml", "case2.toml", 2 * 5, {"solver.dt": {0.01, 0.025}}),
     ("case2_dt_margin_seeds.toml", "case2.toml", 2 * 8,
      {"solver.dt": {0.025, 0.01}, "solver.contact_margin": {0.005}}),
-    ("case2_dt_fine_seeds.toml", "case2.toml", 5, {"solver.dt": {0.005}}),
+    ("case2_dt_fine_seeds.toml", "case2.toml", 2 * 5,
+     {"solver.dt": {0.005}, "solver.contact_margin": {0.002, 0.001}}),
 ])
 def test_shipped_study_sweeps_are_valid(name, scenario, n_cases, varied):
     """The README's seed studies load, resolve to the shipped scenario and set what they
