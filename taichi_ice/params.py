@@ -222,11 +222,13 @@ class SolverParams:
         ``cpu_parallel`` and the GPU refuse it
     capacity_factor : floe capacity = ceil(capacity_factor * N0), [1, 16]
     max_contacts_per_floe : contact slots owned by one floe, [4, 128]
-    contact_margin : m, [0, 1]; speculative contact distance
+    contact_margin : m, [0, 1]; speculative contact distance: bodies closer than this get a
+        contact, which lets them close the gap within the step and no further
     neighbor_skin : m, (0, 1]; extra radius of the neighbour lists (rebuilt when a floe has
         moved skin / 2)
     max_pairs_per_floe : neighbour-list slots per floe, [4, 256]
-    slop : m, [0, 1]; penetration left uncorrected by the split impulse
+    slop : m, [0, 1]; penetration left uncorrected by the split impulse; a gap within it
+        counts as touching (the contact may not approach), so floes rest within +-slop
     position_correction : [0, 1]; fraction of the penetration removed per step (split impulse)
     restitution_threshold : m/s, >= 0; slower impacts do not bounce
     max_speed : m/s, > 0; a faster floe or vessel raises SolverDivergedError

@@ -403,10 +403,18 @@ def write_contact(m: ti.template(), s: ti.template(), a, b, n, p, sep, length, n
         va, wa = predicted_motion(m, s, a)
         vb, wb = predicted_motion(m, s, b)
         vn0 = n.dot(point_velocity(va, wa, ra) - point_velocity(vb, wb, rb))
-        rest = 0.0
-        if vn0 < -m.prm[REST_THR] and sep + vn0 * dt < 0.0:
-            rest = -m.prm[REST] * vn0
-        tgt = ti.max(rest, -ti.max(sep, 0.0) / dt)
+        # speculative target: an open contact may close its gap within the step and no more;
+        # a gap within the slop counts as touching (as a penetration within it goes
+        # uncorrected): it may not approach, so a loaded contact rests where it is. Until the
+        # twenty-fourth round every gap inside the margin counted as touching (the target
+        # was max(0, -gap / dt) = 0), so the margin acted as a skin round every floe and the
+        # ice loads grew with it (README, "A twenty-fourth round")
+        tgt = 0.0
+        if sep > m.prm[SLOP]:
+            tgt = -sep / dt
+        if vn0 < -m.prm[REST_THR] and sep + vn0 * dt < 0.0 and m.prm[REST] > 0.0:
+            # an impact within the step bounces (with the restitution coefficient)
+            tgt = ti.max(-m.prm[REST] * vn0, tgt)
         # crushing: the normal force is capped by sigma_c on the crushed area h * l / npts
         h = m.prm[THICK]
         ell = ti.max(length, 2.0 * ti.max(-sep, 0.0), h)

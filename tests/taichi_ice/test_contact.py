@@ -1,6 +1,8 @@
 """Contact dynamics: collision (momentum, restitution), Coulomb stick/slip on a wall, and the
 solver tolerance's contract at a wall."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -130,3 +132,78 @@ def test_wall_impact_within_the_solver_tolerance(v0):
         assert v_tol == pytest.approx(v0, rel=1e-9)  # kept: below the tolerance
         bound = solver.slop + (tol + v0) * solver.dt / solver.position_correction
         assert 0.0 < y_tol <= bound  # in contact, held by the split impulse
+
+
+#: the speculative contact's free flight is exact: no impulse at all while the gap is open
+FREE_FLIGHT_ATOL = 1e-12
+#: m; where a slow floe comes to rest: a gap within the slop counts as touching (as a
+#: penetration within it goes uncorrected), so the floe stops within one step's travel
+#: (v0 dt = 0.02 mm) of entering the slop, never beyond the slop plus that
+REST_STEP_ATOL = 0.002 * 0.01 + 1e-9
+
+
+def _closest_approach(tank, gap_of, duration):
+    """The smallest gap (m) over ``duration`` s, sampled every step, and the last state."""
+    gmin = math.inf
+    for _ in range(int(round(duration / tank.solver.dt))):
+        tank.advance(tank.solver.dt)
+        snap = tank.snapshot()
+        gmin = min(gmin, gap_of(snap))
+    return gmin, snap
+
+
+@pytest.mark.parametrize("margin", [0.002, 0.005, 0.02])
+def test_a_gap_inside_the_margin_closes(margin):
+    """A floe 0.75 margin from the y = 0 wall drifts onto it at 2 mm/s, slower than the
+    restitution threshold, without drag. Inside the margin the wall contact is speculative:
+    it may stop the floe only where the gap would close within the step. So the floe flies
+    freely (its velocity exact, its position ``y0 + v0 t``) until its gap is within the slop,
+    where it stops (to the passes' error), whatever the margin. The solver did otherwise
+    until the twenty-fourth round: every gap inside the margin counted as touching, so the
+    floe stopped at once, where it entered the margin, and every floe stood off its
+    neighbours by up to the margin (README, "A twenty-fourth round")."""
+    side = 0.5
+    gap0 = 0.75 * margin
+    v0 = 0.002
+    f = hand_field([square(side)], [[5.0, -side / 2 - gap0]])
+    solver = SolverParams(contact_margin=margin)
+    tank = IceTank(f, None, tank=TankParams(10.0, 5.0), ice=IceParams(restitution=0.0),
+                   water=WaterParams(**NO_DRAG), solver=solver)
+    tank.set_floe_velocity([[0.0, v0]])
+    t_free = round(0.5 * gap0 / v0 / solver.dt) * solver.dt  # half the way to the wall
+    tank.advance(t_free)
+    snap = tank.snapshot()
+    assert snap["velocity_t"][0, 1] == pytest.approx(v0, abs=FREE_FLIGHT_ATOL)
+    y = snap["position_t"][0, 1]
+    assert y == pytest.approx(-side / 2 - gap0 + v0 * t_free, abs=FREE_FLIGHT_ATOL)
+    gmin, snap = _closest_approach(tank, lambda sn: -side / 2 - sn["position_t"][0, 1],
+                                   1.0 * gap0 / v0)  # to the slop and a little beyond
+    assert solver.slop - REST_STEP_ATOL <= gmin <= solver.slop
+    assert abs(snap["velocity_t"][0, 1]) < WALL_JACOBI_RTOL * v0
+    tank.close()
+
+
+@pytest.mark.parametrize("margin", [0.002, 0.02])
+def test_two_floes_meet_across_the_margin(margin):
+    """Two equal squares 0.75 margin apart close at 2 mm/s (1 mm/s each, below the
+    restitution threshold, e = 0, no drag). They fly freely until their gap is within the
+    slop (every velocity exact), then stop together: a perfectly plastic impact of equal
+    masses conserves the momentum (zero) and leaves both at rest."""
+    side = 0.4
+    gap0 = 0.75 * margin
+    f = hand_field([square(side), square(side)], [[3.0, -2.5], [3.0 + side + gap0, -2.5]])
+    solver = SolverParams(contact_margin=margin)
+    tank = IceTank(f, None, tank=TankParams(10.0, 5.0), ice=IceParams(restitution=0.0),
+                   water=WaterParams(**NO_DRAG), solver=solver)
+    v0 = np.array([[0.001, 0.0], [-0.001, 0.0]])
+    tank.set_floe_velocity(v0)
+    t_free = round(0.5 * gap0 / 0.002 / solver.dt) * solver.dt
+    tank.advance(t_free)
+    snap = tank.snapshot()
+    assert np.allclose(snap["velocity_t"], v0, rtol=0, atol=FREE_FLIGHT_ATOL)
+    gmin, snap = _closest_approach(
+        tank, lambda sn: sn["position_t"][1, 0] - sn["position_t"][0, 0] - side,
+        1.0 * gap0 / 0.002)
+    assert solver.slop - REST_STEP_ATOL <= gmin <= solver.slop
+    assert np.all(np.abs(snap["velocity_t"]) < WALL_JACOBI_RTOL * 0.001)
+    tank.close()

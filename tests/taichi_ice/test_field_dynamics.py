@@ -300,6 +300,11 @@ def test_motion_bound_skip_is_exact_in_a_moving_field():
     assert r1.max_penetration == r2.max_penetration
 
 
+#: the least gain in quiet unit-passes the 1e-4 m/s tolerance must give on the stirred field
+#: (measured 1.21x; a tolerance that no longer quieted converged units would give 1.0x)
+TOLERANCE_QUIET_GAIN = 1.1
+
+
 def test_solver_tolerance_keeps_the_skips_exact_and_saves_passes():
     """With ``solver.tolerance`` a contact unit whose update would change no impulse by more
     than the tolerance keeps its impulses and goes quiet. That is still a function of the
@@ -315,8 +320,10 @@ def test_solver_tolerance_keeps_the_skips_exact_and_saves_passes():
     assert r1.max_penetration == r2.max_penetration
     # the tolerance changes the run (else the test would not test it) ...
     assert not np.array_equal(s0["velocity_t"], s1["velocity_t"])
-    # ... and saves passes: quiet unit-passes 82 541 exact, 117 020 with 1e-4 m/s when written
-    assert c1["quiet"] > 1.3 * c0["quiet"]
+    # ... and saves passes: quiet unit-passes 139 473 exact, 168 657 with 1e-4 m/s (1.21x)
+    # since the twenty-fourth round (82 541 and 117 020 before it: then every contact inside
+    # the margin held its floes, so fewer units went quiet in the exact solve)
+    assert c1["quiet"] > TOLERANCE_QUIET_GAIN * c0["quiet"]
 
 
 def test_solver_tolerance_leaves_the_vessel_contacts_exact():
