@@ -136,10 +136,12 @@ def test_wall_impact_within_the_solver_tolerance(v0):
 
 #: the speculative contact's free flight is exact: no impulse at all while the gap is open
 FREE_FLIGHT_ATOL = 1e-12
+#: m/s; the closing speed of the two tests below, below the restitution threshold
+V_CLOSE = 0.002
 #: m; where a slow floe comes to rest: a gap within the slop counts as touching (as a
 #: penetration within it goes uncorrected), so the floe stops within one step's travel
-#: (v0 dt = 0.02 mm) of entering the slop, never beyond the slop plus that
-REST_STEP_ATOL = 0.002 * 0.01 + 1e-9
+#: (V_CLOSE times the default 0.01 s = 0.02 mm) of entering the slop
+REST_STEP_ATOL = V_CLOSE * SolverParams().dt + 1e-9
 
 
 def _closest_approach(tank, gap_of, duration):
@@ -164,7 +166,7 @@ def test_a_gap_inside_the_margin_closes(margin):
     neighbours by up to the margin (README, "A twenty-fourth round")."""
     side = 0.5
     gap0 = 0.75 * margin
-    v0 = 0.002
+    v0 = V_CLOSE
     f = hand_field([square(side)], [[5.0, -side / 2 - gap0]])
     solver = SolverParams(contact_margin=margin)
     tank = IceTank(f, None, tank=TankParams(10.0, 5.0), ice=IceParams(restitution=0.0),
@@ -177,7 +179,7 @@ def test_a_gap_inside_the_margin_closes(margin):
     y = snap["position_t"][0, 1]
     assert y == pytest.approx(-side / 2 - gap0 + v0 * t_free, abs=FREE_FLIGHT_ATOL)
     gmin, snap = _closest_approach(tank, lambda sn: -side / 2 - sn["position_t"][0, 1],
-                                   1.0 * gap0 / v0)  # to the slop and a little beyond
+                                   gap0 / v0)  # to the slop and a little beyond
     assert solver.slop - REST_STEP_ATOL <= gmin <= solver.slop
     assert abs(snap["velocity_t"][0, 1]) < WALL_JACOBI_RTOL * v0
     tank.close()
@@ -195,15 +197,15 @@ def test_two_floes_meet_across_the_margin(margin):
     solver = SolverParams(contact_margin=margin)
     tank = IceTank(f, None, tank=TankParams(10.0, 5.0), ice=IceParams(restitution=0.0),
                    water=WaterParams(**NO_DRAG), solver=solver)
-    v0 = np.array([[0.001, 0.0], [-0.001, 0.0]])
+    v0 = np.array([[0.5 * V_CLOSE, 0.0], [-0.5 * V_CLOSE, 0.0]])
     tank.set_floe_velocity(v0)
-    t_free = round(0.5 * gap0 / 0.002 / solver.dt) * solver.dt
+    t_free = round(0.5 * gap0 / V_CLOSE / solver.dt) * solver.dt
     tank.advance(t_free)
     snap = tank.snapshot()
     assert np.allclose(snap["velocity_t"], v0, rtol=0, atol=FREE_FLIGHT_ATOL)
     gmin, snap = _closest_approach(
         tank, lambda sn: sn["position_t"][1, 0] - sn["position_t"][0, 0] - side,
-        1.0 * gap0 / 0.002)
+        gap0 / V_CLOSE)
     assert solver.slop - REST_STEP_ATOL <= gmin <= solver.slop
-    assert np.all(np.abs(snap["velocity_t"]) < WALL_JACOBI_RTOL * 0.001)
+    assert np.all(np.abs(snap["velocity_t"]) < WALL_JACOBI_RTOL * 0.5 * V_CLOSE)
     tank.close()
