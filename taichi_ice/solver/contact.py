@@ -4,8 +4,8 @@ Gauss-Seidel), in 3-D.
 Reads: the contact units ``s.ul`` and records ``s.cf`` (narrow phase), the body blocks
 ``s.bk`` (predicted velocities and mobilities) and the impulse totals of the read buffer of
 ``s.P``. Writes: the contact impulses ``s.ci`` (accumulated and last-pass increments), the
-effective masses into ``s.cf`` (first pass), the increments into the write buffer of ``s.P``,
-the units' quiet flags, the bodies' ``s.moved``, the counters ``s.si[N_QUIET], s.si[N_IDLE]``
+effective masses into ``s.cf`` (a unit's first update), the increments into the write buffer
+of ``s.P``, the units' flags, the bodies' ``s.moved``, the counters ``s.si[N_QUIET], s.si[N_IDLE]``
 and, on the serial path, the pass schedule ``s.blk_last, s.blk_hi, s.front``
 (:func:`solve_all`).
 
@@ -103,6 +103,7 @@ from .layout import (
     UL_B,
     UL_FL,
     UL_K,
+    UL_MASS,
     UL_QUIET,
     UL_TWO,
     add_impulse,
@@ -142,9 +143,11 @@ def normal_residuals(m: ti.template(), rec, n, an, bn, va, wa, vpa, wpa, vb, wb,
 
 
 @ti.func
-def contact_rows(m: ti.template(), s: ti.template(), a, b, c, first):
+def contact_rows(m: ti.template(), s: ti.template(), a, b, c, need):
     """Contact record ``c`` of floe ``a`` (other body ``b``): the record, frame and effective masses
-    (computed, and stored in the record, in the first pass of a step)."""
+    (with ``need``, computed and stored in the record: the first update of the unit this step,
+    flag :data:`layout.UL_MASS`). They depend only on the step's constant geometry, masses and
+    contact counts, so computing them in a later pass gives the same values."""
     rec = s.cf[c]
     n, an, bn = normal_frame(rec)
     fa = ti.Vector([rec[FAX], rec[FAY], rec[FAZ]])
@@ -155,7 +158,7 @@ def contact_rows(m: ti.template(), s: ti.template(), a, b, c, first):
     kn = rec[KN]
     kt = rec[KT]
     kt2 = rec[KT2]
-    if first:
+    if need:
         kn = safe_inv(body_eff_mass_rn(m, s, a, n, an) + body_eff_mass_rn(m, s, b, n, bn))
         kt = safe_inv(body_eff_mass(m, s, a, fa, t1) + body_eff_mass(m, s, b, fb, t1))
         kt2 = safe_inv(body_eff_mass(m, s, a, fa, t2) + body_eff_mass(m, s, b, fb, t2))
@@ -200,14 +203,20 @@ def friction_cone(rec, imp, lnt, t1, t2, fa, fb, kt, kt2, va, wa, vb, wb):
 
 
 @ti.func
-def stays_open(m: ti.template(), rec, va, wa, vpa, wpa, vb, wb, vpb, wpb):
+def stays_open(m: ti.template(), rec, massed, va, wa, vpa, wpa, vb, wb, vpb, wpb):
     """Whether a contact point with zero impulses keeps them all zero in this pass: its
     normal row and its split row both stay at the clamp (``(v_n - v_target) K_n >= 0``, the
-    same products as :func:`normal_and_split`); its friction rows then have a zero limit."""
+    same products as :func:`normal_and_split`); its friction rows then have a zero limit.
+    Before its effective mass is computed (``massed`` false) the residuals' signs decide
+    (``K_n >= 0``, so ``v_n >= v_target`` suffices; a point that fails only this, not the
+    product test, is updated instead, with the same zero result)."""
     n, an, bn = normal_frame(rec)
-    kn = rec[KN]
     rn, rp = normal_residuals(m, rec, n, an, bn, va, wa, vpa, wpa, vb, wb, vpb, wpb)
-    return rn * kn >= 0.0 and rp * kn >= 0.0
+    res = rn >= 0.0 and rp >= 0.0
+    if massed:
+        kn = rec[KN]
+        res = rn * kn >= 0.0 and rp * kn >= 0.0
+    return res
 
 
 @ti.func
@@ -218,36 +227,39 @@ def all_zero(imp):
 
 
 @ti.func
-def solve_unit(m: ti.template(), s: ti.template(), a, b, c, two, first, it, rd, wr, lazy, cq,
+def solve_unit(m: ti.template(), s: ti.template(), a, b, c, two, need, it, rd, wr, lazy, cq,
                serial: ti.template()):
-    """The unit's update (:func:`update_unit`), or, with ``lazy`` (a shortcut, never in the
-    first pass, which computes the effective masses), nothing for an *open* unit: every
-    impulse and increment of its points zero and every point staying open
-    (:func:`stays_open`). The full update would then leave them all zero (up to the sign of
-    a zero, which no later product or comparison can tell) and add nothing, so the result is
-    the same; the check costs the two bodies' velocities and the normal rows. ``cq``:
-    where the open unit is counted (:func:`bump`); ``serial``: no other thread touches the
-    two bodies meanwhile (plain updates, :func:`.layout.add_fixed`). Returns whether an
-    impulse changed."""
+    """The unit's update (:func:`update_unit`), or, with ``lazy`` (the exact shortcuts on),
+    nothing for an *open* unit: every impulse and increment of its points zero and every
+    point staying open (:func:`stays_open`). The full update would then leave them all zero
+    (up to the sign of a zero, which no later product or comparison can tell) and add
+    nothing, so the result is the same; the check costs the two bodies' velocities and the
+    normal rows. This holds in every pass, the first included: ``need`` says that the
+    effective masses are not yet in the records (:data:`layout.UL_MASS`), and the first
+    update computes them, so a unit that stays open all step never has them computed (about
+    half of Case 2's units are open speculative contacts, README "A twenty-fifth round").
+    ``cq``: where the open unit is counted (:func:`bump`); ``serial``: no other thread
+    touches the two bodies meanwhile (plain updates, :func:`.layout.add_fixed`). Returns
+    whether an impulse changed and whether the unit was updated (its masses now stored)."""
     va, wa, vpa, wpa = body_velocity(m, s, a, rd)
     vb, wb, vpb, wpb = body_velocity(m, s, b, rd)
     idle = False
     if lazy and all_zero(s.ci[c]):
-        idle = stays_open(m, s.cf[c], va, wa, vpa, wpa, vb, wb, vpb, wpb)
+        idle = stays_open(m, s.cf[c], not need, va, wa, vpa, wpa, vb, wb, vpb, wpb)
         if idle and two:
-            idle = all_zero(s.ci[c + 1]) and stays_open(m, s.cf[c + 1], va, wa, vpa,
-                                                           wpa, vb, wb, vpb, wpb)
+            idle = all_zero(s.ci[c + 1]) and stays_open(m, s.cf[c + 1], not need, va, wa,
+                                                           vpa, wpa, vb, wb, vpb, wpb)
     now = False
     if idle:
         bump(s, cq, N_IDLE, serial)
     else:
-        now = update_unit(m, s, a, b, c, two, first, it, wr, va, wa, vpa, wpa, vb, wb, vpb,
+        now = update_unit(m, s, a, b, c, two, need, it, wr, va, wa, vpa, wpa, vb, wb, vpb,
                           wpb, serial)
-    return now
+    return now, not idle
 
 
 @ti.func
-def update_unit(m: ti.template(), s: ti.template(), a, b, c, two, first, it, wr, va, wa, vpa,
+def update_unit(m: ti.template(), s: ti.template(), a, b, c, two, need, it, wr, va, wa, vpa,
                 wpa, vb, wb, vpb, wpb, serial: ti.template()):
     """One Jacobi update of a contact unit of floe ``a``: the single point in record ``c``
     (``two`` false), or the two-point manifold in records ``c`` (role 2: it carries the patch
@@ -264,7 +276,7 @@ def update_unit(m: ti.template(), s: ti.template(), a, b, c, two, first, it, wr,
     the velocities are those the units before this one left, and only this pass's
     increments are added. One inlined copy serves both kinds of unit (compile time).
     Returns whether an impulse changed."""
-    rec1, n1, an1, bn1, fa, fb, t1, t2, kn1, kt, kt2 = contact_rows(m, s, a, b, c, first)
+    rec1, n1, an1, bn1, fa, fb, t1, t2, kn1, kt, kt2 = contact_rows(m, s, a, b, c, need)
     imp1 = s.ci[c]
     ln1, dln1, lp1, dlp1 = normal_and_split(m, rec1, imp1, n1, an1, bn1, kn1, va, wa, vpa, wpa,
                                             vb, wb, vpb, wpb)
@@ -283,7 +295,7 @@ def update_unit(m: ti.template(), s: ti.template(), a, b, c, two, first, it, wr,
     pp2 = 0.0
     if two:
         rec2, n2b, an2b, bn2b, _fa2, _fb2, _t12, _t22, kn2b, _kt2, _kt22 = contact_rows(
-            m, s, a, b, c + 1, first)
+            m, s, a, b, c + 1, need)
         imp2 = s.ci[c + 1]
         n2 = n2b
         an2 = an2b
@@ -460,11 +472,14 @@ def solve_listed(m: ti.template(), s: ti.template(), u, it, first, rd, wr, skip_
         bump(s, cq, N_QUIET, serial)
     else:
         two = (fl & UL_TWO) != 0 and k + 1 < s.cn[a]
-        now = solve_unit(m, s, a, b, s.cbase[a] + k, two, first, it, rd, wr, skip_on, cq,
-                         serial)
+        massed = (fl & UL_MASS) != 0
+        now, upd = solve_unit(m, s, a, b, s.cbase[a] + k, two, not massed, it, rd, wr,
+                              m.gi[SKIP_STILL] == 1, cq, serial)
         q = UL_QUIET
         if now:
             q = 0
+        if massed or upd:
+            q |= UL_MASS
         s.ul[u][UL_FL] = (fl & UL_TWO) | q
 
 

@@ -108,7 +108,8 @@ N_REP = R_KE + 1
 PX_, PY_, LZ_, QX_, QY_, QZ_, PZ_, LX_, LY_, QPZ_, QLX_, QLY_ = range(12)
 N_P = 12
 # ---- contact record (s.cf[c] vector, c = s.cbase[a] + k) ---------------------------------
-#: what the solve reads (slots 0 .. 25; it writes only KN, KT, KT2, in its first pass): the
+#: what the solve reads (slots 0 .. 25; it writes only KN, KT, KT2, when it first updates the
+#: unit, flag UL_MASS; an open unit may never be updated, see :func:`.contact.solve_unit`): the
 #: 3-D normal ``n``, the angular parts of the normal row ``r_a x n`` and ``r_b x n`` (``r``:
 #: the point's offset from each body's origin; ``n . v_rel = n . (v_a - v_b) + w_a . (r_a x
 #: n) - w_b . (r_b x n)``), the offsets of the patch-friction point from each body's origin,
@@ -129,9 +130,10 @@ NCI = 8
 # ---- contact units (s.ul[u] int vector, listed by the narrow phase) ----------------------
 #: a unit is a single contact point or a two-point manifold: the floe, its (first) slot, the
 #: other body and flags: UL_TWO (the first of a manifold), UL_QUIET (no impulse of the unit
-#: changed in the last pass)
+#: changed in the last pass), UL_MASS (the effective masses of its points are in their records:
+#: computed this step when the unit was first updated; the narrow phase lists it without)
 UL_A, UL_K, UL_B, UL_FL = range(4)
-UL_TWO, UL_QUIET = 1, 2
+UL_TWO, UL_QUIET, UL_MASS = 1, 2, 4
 #: ``s.moved`` of a body whose two impulse buffers may differ by more than one pass of
 #: increments this step (no quiet skip for its units until the next step)
 MOVED_TAINT = 1 << 20

@@ -250,10 +250,11 @@ def test_still_floe_skips_are_exact(flexural_strength):
     assert np.count_nonzero(v == 0.0) > 0.5 * v.size
 
 
-def _stirred_run(skip_still, steps=150, tolerance=0.0, scheme="jacobi"):
+def _stirred_run(skip_still, steps=150, tolerance=0.0, scheme="jacobi", iterations=10):
     f = packed_field(seed=4)
     tank = IceTank(f, None, tank=TankParams(10.0, 5.0), ice=IceParams(restitution=0.1),
-                   solver=SolverParams(tolerance=tolerance, scheme=scheme))
+                   solver=SolverParams(tolerance=tolerance, scheme=scheme,
+                                       iterations=iterations))
     if not skip_still:
         tank.m.gi[K.SKIP_STILL] = 0
     rng = np.random.default_rng(3)
@@ -269,6 +270,12 @@ def _stirred_run(skip_still, steps=150, tolerance=0.0, scheme="jacobi"):
     line_len = gi[K.NCY] if gi[K.GRID_COLS] == 1 else gi[K.NCX]
     ul = tank.s.ul.to_numpy()[:int(si[K.N_UNITS])]
     counts["lines"] = tank.s.floe_cell.to_numpy()[ul[:, K.UL_A]] // line_len
+    # the last step's units: whether the solve computed their effective masses (UL_MASS),
+    # and the normal effective mass in the record of each unit's first point
+    cf = tank.s.cf.to_numpy()
+    first = tank.s.cbase.to_numpy()[ul[:, K.UL_A]] + ul[:, K.UL_K]
+    counts["massed"] = (ul[:, K.UL_FL] & K.UL_MASS) != 0
+    counts["kn"] = cf[first, K.KN]
     snap = tank.snapshot()
     tank.close()
     return snap, res, counts
@@ -298,6 +305,31 @@ def test_motion_bound_skip_is_exact_in_a_moving_field():
     for k in ("position_t", "angle", "velocity_t", "omega", "heave", "roll", "pitch"):
         assert np.array_equal(s1[k], s2[k]), k
     assert r1.max_penetration == r2.max_penetration
+
+
+@pytest.mark.parametrize("scheme", ["jacobi", "gauss-seidel"])
+def test_open_units_are_left_alone_from_the_first_pass(scheme):
+    """An open unit (every impulse zero, every point's normal and split rows at the clamp: a
+    speculative contact that does not close within the step) is left as it is from the first
+    pass on, and the effective masses of its points are computed only when a pass first
+    updates it (``UL_MASS``). Since they depend only on the step's geometry, a unit updated
+    first in a later pass gets the same masses, so the run equals the run without the
+    shortcuts bit for bit. With one pass per step every open unit is one of the first pass:
+    before this shortcut the count was 0 there (the first pass updated every unit)."""
+    for iters in (1, 5):
+        s1, r1, c1 = _stirred_run(True, steps=60, scheme=scheme, iterations=iters)
+        s2, r2, c2 = _stirred_run(False, steps=60, scheme=scheme, iterations=iters)
+        assert c2["idle"] == 0 and c1["idle"] > 1_000, iters  # 1 pass, Jacobi: 2 875
+        for k in ("position_t", "angle", "velocity_t", "omega", "heave", "roll", "pitch"):
+            assert np.array_equal(s1[k], s2[k]), (iters, k)
+        assert r1.max_penetration == r2.max_penetration
+        # without the shortcuts every unit is updated, with its masses; with them some units
+        # stay open all step and never have their masses computed (the record keeps the
+        # narrow phase's 0), and every unit that was updated has them (> 0: floes move)
+        assert c2["massed"].all() and np.all(c2["kn"] > 0.0)
+        m = c1["massed"]
+        assert 0 < np.count_nonzero(~m) < m.size, iters
+        assert np.all(c1["kn"][m] > 0.0) and np.all(c1["kn"][~m] == 0.0)
 
 
 #: the least gain in quiet unit-passes the 1e-4 m/s tolerance must give on the stirred field
