@@ -95,15 +95,19 @@ def test_pipeline_choice_key_reaches_the_tank(tmp_path):
 
 def test_contact_margin_key_reaches_the_tank_and_defaults_to_the_solvers():
     """``solver.contact_margin`` reaches the tank's solver parameters, and a scenario that
-    does not set it gets the solver's own default (2 mm), so the key changes no shipped run."""
+    does not set it gets the solver's own default (2 mm). The Case 2 scenarios ship 5 mm with
+    their 0.025 s step (README, "A twenty-fifth round"); the others the default."""
     import taichi_ice as tic
     from icetank.build import tank_params
 
-    sc = load_scenario(DATA / "case2.toml", ["solver.contact_margin=0.005"])
+    sc = load_scenario(DATA / "case1.toml", ["solver.contact_margin=0.005"])
     assert tank_params(sc)["solver"].contact_margin == 0.005
-    for name in ("exp4100", "case1", "case2"):
+    for name in ("exp4100", "case1"):
         solver = tank_params(load_scenario(DATA / f"{name}.toml"))["solver"]
         assert solver.contact_margin == tic.SolverParams().contact_margin == 0.002
+    for name in ("case2", "case2_suite2"):
+        solver = tank_params(load_scenario(DATA / f"{name}.toml"))["solver"]
+        assert (solver.contact_margin, solver.dt) == (0.005, 0.025)
 
 
 @pytest.mark.parametrize(

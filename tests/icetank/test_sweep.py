@@ -84,12 +84,21 @@ def test_shipped_example_sweep_is_valid():
 
 
 @pytest.mark.parametrize("name,scenario,n_cases,varied", [
-    ("case2_tolerance_seeds.toml", "case2.toml", 2 * 6, {"solver.tolerance": {0.0, 1e-4}}),
-    ("case2_dt_seeds.toml", "case2.toml", 2 * 5, {"solver.dt": {0.01, 0.025}}),
+    # the studies made at 0.01 s and 2 mm set them, since case2.toml ships 0.025 s and 5 mm
+    ("case2_tolerance_seeds.toml", "case2.toml", 2 * 6,
+     {"solver.tolerance": {0.0, 1e-4}, "solver.dt": {0.01}, "solver.contact_margin": {0.002}}),
+    ("case2_dt_seeds.toml", "case2.toml", 2 * 5,
+     {"solver.dt": {0.01, 0.025}, "solver.contact_margin": {0.002}}),
     ("case2_dt_margin_seeds.toml", "case2.toml", 2 * 8,
      {"solver.dt": {0.025, 0.01}, "solver.contact_margin": {0.005}}),
     ("case2_dt_fine_seeds.toml", "case2.toml", 2 * 5,
      {"solver.dt": {0.005}, "solver.contact_margin": {0.002, 0.001}}),
+    ("case2_margin_seeds.toml", "case2.toml", 2 * 5,
+     {"solver.dt": {0.01}, "solver.contact_margin": {0.002, 0.005}}),
+    ("case2_coarse_step_seeds.toml", "case2.toml", 10,
+     {"solver.dt": {0.025}, "solver.contact_margin": {0.005}}),
+    ("case2_fine_step_seeds.toml", "case2.toml", 10,
+     {"solver.dt": {0.01}, "solver.contact_margin": {0.002}}),
 ])
 def test_shipped_study_sweeps_are_valid(name, scenario, n_cases, varied):
     """The README's seed studies load, resolve to the shipped scenario and set what they
