@@ -418,10 +418,10 @@ def solve_pass(m: ti.template(), s: ti.template(), it, serial: ti.template()):
     unit has changed since (none in pass ``it - 1``, before or after it, none so far in
     pass ``it``: ``s.moved`` of both below ``it - 1``), would see the same impulses and the
     same velocities again, and change nothing again."""
-    first, rd, wr, skip_on = pass_setup(m, it)
+    rd, wr, skip_on = pass_setup(m, it)
     ti.loop_config(serialize=serial)
     for u in range(s.si[N_UNITS]):
-        solve_listed(m, s, u, it, first, rd, wr, skip_on, 0, serial)
+        solve_listed(m, s, u, it, rd, wr, skip_on, 0, serial)
 
 
 @ti.func
@@ -444,8 +444,9 @@ def bump(s: ti.template(), cq, q, serial: ti.template()):
 
 @ti.func
 def pass_setup(m: ti.template(), it):
-    """Pass ``it``: whether it is the first, its read and write buffers (the same one with
-    Gauss-Seidel passes), whether the exact skips apply (never in the first pass)."""
+    """Pass ``it``: its read and write buffers (the same one with Gauss-Seidel passes) and
+    whether the quiet skip applies (never in the first pass; the open-unit shortcut of
+    :func:`solve_unit` applies in every pass)."""
     first = it == 0
     rd = (it + 1) % 2
     wr = it % 2
@@ -454,11 +455,11 @@ def pass_setup(m: ti.template(), it):
         # Gauss-Seidel: one buffer, read and added into by every pass
         rd = gs - 1
         wr = gs - 1
-    return first, rd, wr, (not first) and m.gi[SKIP_STILL] == 1
+    return rd, wr, (not first) and m.gi[SKIP_STILL] == 1
 
 
 @ti.func
-def solve_listed(m: ti.template(), s: ti.template(), u, it, first, rd, wr, skip_on, cq,
+def solve_listed(m: ti.template(), s: ti.template(), u, it, rd, wr, skip_on, cq,
                  serial: ti.template()):
     """Unit ``u`` of the list in pass ``it``: skipped if quiet (:func:`solve_pass`), else
     solved, and its quiet flag set for the next pass (counters: :func:`bump`)."""
@@ -562,9 +563,9 @@ def sched_run(m: ti.template(), s: ti.template(), iters, nready, nu):
             if ok and it > 0:
                 ok = s.front[(it - 1) * FRONT_STRIDE] > s.blk_hi[f]
             if ok:
-                first, rd, wr, skip_on = pass_setup(m, it)
+                rd, wr, skip_on = pass_setup(m, it)
                 for u in range(f * SCHED_BLOCK, ti.min(nu, (f + 1) * SCHED_BLOCK)):
-                    solve_listed(m, s, u, it, first, rd, wr, skip_on, 0, True)
+                    solve_listed(m, s, u, it, rd, wr, skip_on, 0, True)
                 s.front[it * FRONT_STRIDE] = f + 1
                 go = 1
                 done += 1
@@ -609,9 +610,9 @@ def sched_shared(m: ti.template(), s: ti.template(), p1, nready, nu, cq, down, b
                             ok = ti.atomic_add(s.front[q - FRONT_STRIDE], 0) > s.blk_hi[f]
                         if not ok:
                             break
-                        first, rd, wr, skip_on = pass_setup(m, it)
+                        rd, wr, skip_on = pass_setup(m, it)
                         for u in range(f * SCHED_BLOCK, ti.min(nu, (f + 1) * SCHED_BLOCK)):
-                            solve_listed(m, s, u, it, first, rd, wr, skip_on, cq, True)
+                            solve_listed(m, s, u, it, rd, wr, skip_on, cq, True)
                         ti.atomic_add(s.front[q], 1)
                         f += 1
                         n += 1
