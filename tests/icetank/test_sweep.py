@@ -95,10 +95,16 @@ def test_shipped_example_sweep_is_valid():
      {"solver.dt": {0.005}, "solver.contact_margin": {0.002, 0.001}}),
     ("case2_margin_seeds.toml", "case2.toml", 2 * 5,
      {"solver.dt": {0.01}, "solver.contact_margin": {0.002, 0.005}}),
-    ("case2_coarse_step_seeds.toml", "case2.toml", 10,
+    ("case2_coarse_step_seeds.toml", "case2.toml", 20,
      {"solver.dt": {0.025}, "solver.contact_margin": {0.005}}),
-    ("case2_fine_step_seeds.toml", "case2.toml", 10,
+    ("case2_fine_step_seeds.toml", "case2.toml", 20,
      {"solver.dt": {0.01}, "solver.contact_margin": {0.002}}),
+    ("case1_coarse_step_seeds.toml", "case1.toml", 10,
+     {"solver.dt": {0.025}, "solver.contact_margin": {0.005}}),
+    ("case1_fine_step_seeds.toml", "case1.toml", 10,
+     {"solver.dt": {0.01}, "solver.contact_margin": {0.002}}),
+    ("case1_wide_margin_seeds.toml", "case1.toml", 10,
+     {"solver.dt": {0.01}, "solver.contact_margin": {0.005}}),
 ])
 def test_shipped_study_sweeps_are_valid(name, scenario, n_cases, varied):
     """The README's seed studies load, resolve to the shipped scenario and set what they
