@@ -99,6 +99,8 @@ def test_shipped_example_sweep_is_valid():
      {"solver.dt": {0.025}, "solver.contact_margin": {0.005}}),
     ("case2_fine_step_seeds.toml", "case2.toml", 20,
      {"solver.dt": {0.01}, "solver.contact_margin": {0.002}}),
+    ("case2_half_step_seeds.toml", "case2.toml", 8,
+     {"solver.dt": {0.005}, "solver.contact_margin": {0.001}}),
     ("case1_coarse_step_seeds.toml", "case1.toml", 10,
      {"solver.dt": {0.025}, "solver.contact_margin": {0.005}}),
     ("case1_fine_step_seeds.toml", "case1.toml", 10,
