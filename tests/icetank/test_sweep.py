@@ -107,6 +107,8 @@ def test_shipped_example_sweep_is_valid():
      {"solver.dt": {0.01}, "solver.contact_margin": {0.002}}),
     ("case1_wide_margin_seeds.toml", "case1.toml", 10,
      {"solver.dt": {0.01}, "solver.contact_margin": {0.005}}),
+    ("case1_half_step_seeds.toml", "case1.toml", 10,
+     {"solver.dt": {0.005}, "solver.contact_margin": {0.002}}),
 ])
 def test_shipped_study_sweeps_are_valid(name, scenario, n_cases, varied):
     """The README's seed studies load, resolve to the shipped scenario and set what they
