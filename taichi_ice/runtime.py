@@ -11,7 +11,7 @@ import os
 
 import taichi as ti
 
-__all__ = ["init", "is_initialized", "precision", "arch", "cpu_threads", "kernel_opt",
+__all__ = ["init", "restart", "is_initialized", "precision", "arch", "cpu_threads", "kernel_opt",
            "KERNEL_OPTS", "SolverDivergedError", "GPUUnavailableError"]
 
 _STATE: dict = {"initialized": False, "arch": None, "precision": None, "kernel_opt": None}
@@ -136,7 +136,26 @@ def init(arch: str = "cpu", precision: str = "f64", *, cpu_threads: int | None =
                 "arch='gpu' requested but no CUDA device is available to Taichi; "
                 "use arch='cpu'")
     _STATE.update(initialized=True, arch=arch, precision=precision, kernel_opt=kernel_opt,
-                  generation=int(_STATE.get("generation", 0)) + 1)
+                  generation=int(_STATE.get("generation", 0)) + 1,
+                  ti_arch=ti.cpu if arch == "cpu" else ti.cuda, ti_kw=kw)
+
+
+def restart() -> None:
+    """Start a new Taichi program with the settings of the last :func:`init`.
+
+    Every field allocated so far is freed (every existing tank becomes invalid) and Taichi's
+    field numbering starts again from zero. Taichi's kernel cache key holds the numbers of
+    the fields a kernel reads (``SNode`` ids, which only a new program resets), so a tank
+    built in a fresh program finds the kernels that a fresh process compiled for it, while
+    the same tank built after a tank of another shape class in the same program gets new
+    numbers and is compiled again. :class:`~taichi_ice.tank.IceTank` calls this itself when
+    that is safe (see ``taichi_ice.tank``); call it by hand only when no field of the old
+    program is needed any more.
+    """
+    _require()
+    ti.reset()
+    ti.init(arch=_STATE["ti_arch"], **_STATE["ti_kw"])
+    _STATE["generation"] = int(_STATE.get("generation", 0)) + 1
 
 
 def _kernel_opt(value: str | None) -> str:

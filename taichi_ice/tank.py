@@ -153,6 +153,82 @@ _POOL: dict = {}
 #: same field shapes, hence the same compiled kernels; about 100 MB of fields)
 POOL_MIN_CAPACITY = 8192
 
+#: Whether a tank that needs fields of a new shape class starts a fresh Taichi program first
+#: (:func:`.runtime.restart`) when that loses nothing: no other tank is alive and every
+#: Taichi field of the program is one of the pool's. Taichi's kernel cache key holds the
+#: numbers of the fields a kernel reads, and only a new program numbers fields from zero
+#: again, so without the restart a tank built after a tank of another shape class gets new
+#: numbers and its kernels are compiled again (measured in the twenty-seventh round: the
+#: first ``icetank bench --sweep 4000,16000,64000`` compiled for 18 min with the default
+#: kernels although both sizes had been compiled by single-size runs). With it, such a tank
+#: finds the kernels that a fresh process compiled for it. The pool's released pairs of other
+#: classes are freed by the restart. Set to False to keep them instead.
+FRESH_PROGRAM_FOR_NEW_SHAPES = True
+
+# this program's pairs out of the pool (alive tanks) and the field trees the pool made
+# (and how many fresh programs the pool has started in this process)
+_LIVE: dict = {"generation": None, "pairs": 0, "trees": 0, "restarts": 0}
+
+
+def _live() -> dict:
+    if _LIVE["generation"] != runtime_token():  # a new program: nothing of ours in it
+        _LIVE.update(generation=runtime_token(), pairs=0, trees=0)
+    return _LIVE
+
+
+def _tree_count() -> int:
+    return int(ti.lang.impl.get_runtime().prog.get_snode_tree_size())
+
+
+def _restart_loses_nothing() -> bool:
+    """True when a fresh Taichi program would free only pooled (released) pairs: the pool made
+    fields in this program, no tank holds a pair, and no other field exists (every field
+    tree is the pool's, and no field waits to be placed in one)."""
+    live = _live()
+    if live["trees"] == 0:
+        return False  # nothing of ours to renumber (or only other code's fields)
+    if live["pairs"] > 0:
+        import gc
+
+        gc.collect()  # a tank that is unreachable but held in a reference cycle
+        live = _live()
+        if live["pairs"] > 0:
+            return False
+    return _tree_count() == live["trees"] and bool(ti.lang.impl._root_fb.empty)
+
+
+def _acquire(key, make):
+    """A (Model, State) pair for ``key`` (whose first entry is the runtime token): a released
+    one from the pool, else new fields (in a fresh program if
+    :data:`FRESH_PROGRAM_FOR_NEW_SHAPES` and that loses nothing). Returns (key, pair); the key
+    changes with the program."""
+    free = _POOL.get(key)
+    if free:
+        _live()["pairs"] += 1
+        return key, free.pop()
+    if FRESH_PROGRAM_FOR_NEW_SHAPES and _restart_loses_nothing():
+        _POOL.clear()
+        runtime.restart()
+        _LIVE["restarts"] += 1
+        key = (runtime_token(),) + tuple(key[1:])
+    trees = _tree_count()
+    pair = make()
+    ti.lang.impl.get_runtime().materialize()  # the new fields' tree, counted as the pool's
+    live = _live()
+    live["trees"] += _tree_count() - trees
+    live["pairs"] += 1
+    return key, pair
+
+
+def _release(key, pair, token):
+    if token.get("released"):
+        return
+    token["released"] = True
+    if key[0] != runtime_token():
+        return  # fields of an earlier program (freed with it)
+    _live()["pairs"] -= 1
+    _POOL.setdefault(key, []).append(pair)
+
 
 def _hull_face_order(normals: np.ndarray, cap: int) -> np.ndarray:
     """The order in which :func:`.solver.narrowphase.hull_near` visits the hull's faces
@@ -174,18 +250,6 @@ def _hull_face_order(normals: np.ndarray, cap: int) -> np.ndarray:
 
 def _bucket(n: int, lo: int = 64) -> int:
     return max(lo, 1 << (int(n) - 1).bit_length())
-
-
-def _acquire(key, make):
-    free = _POOL.setdefault(key, [])
-    return free.pop() if free else make()
-
-
-def _release(key, pair, token):
-    if token.get("released"):
-        return
-    token["released"] = True
-    _POOL.setdefault(key, []).append(pair)
 
 
 def _check_polygons(v: np.ndarray, nv: np.ndarray) -> None:
@@ -346,7 +410,8 @@ class IceTank:
                        S.max_pairs_per_floe)
             return mm, ss
 
-        m, s = _acquire(key, make)
+        key, (m, s) = _acquire(key, make)
+        self._pool_key = key  # (runtime token, field shapes)
         m.gi[K.NCX] = ncx
         m.gi[K.NCY] = ncy
         m.gi[K.GRID_COLS] = 1 if grid_cols else 0
