@@ -179,6 +179,34 @@ def cmd_bench(args) -> int:
     return EXIT_OK
 
 
+def cmd_compile(args) -> int:
+    from icetank.compile import format_jobs, plan_jobs, run_jobs
+
+    floes: list[int] = []
+    if args.floes:
+        try:
+            floes = [int(x) for x in args.floes.split(",") if x.strip()]
+        except ValueError:
+            floes = []
+        if not floes or min(floes) < 10:
+            raise ScenarioError([f"compile: --floes must be a comma-separated list of floe "
+                                 f"counts >= 10 (got {args.floes!r})"])
+    if not args.scenarios and not floes:
+        raise ScenarioError(["compile: give a scenario file, or --floes for the benchmark "
+                             "scene"])
+    if args.jobs is not None and args.jobs < 1:
+        raise ScenarioError([f"compile: --jobs must be >= 1 (got {args.jobs})"])
+    if args.threads is not None and args.threads < 1:
+        raise ScenarioError([f"compile: --threads must be >= 1 (got {args.threads})"])
+    jobs = plan_jobs(args.scenarios, args.overrides, floes, precision=args.precision,
+                     threads=args.threads)
+    out = run_jobs(jobs, n_jobs=args.jobs, threads=args.threads)
+    print(format_jobs(out), flush=True)
+    if args.json:
+        _print_summary(out, True)
+    return EXIT_OK if out["failed"] == 0 else EXIT_RUN_FAILED
+
+
 _STATUS_CODE = {"complete": EXIT_OK, "interrupted": EXIT_INTERRUPTED}
 
 
@@ -376,6 +404,27 @@ def build_parser() -> argparse.ArgumentParser:
                         "instead of one benchmark")
     p.add_argument("--json", action="store_true", help="print one JSON summary as the last line")
     p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser("compile", help="compile the kernels of scenarios or bench sizes ahead "
+                                       "of a run, several processes at once")
+    p.add_argument("scenarios", nargs="*", metavar="SCENARIO",
+                   help="scenario TOML files whose runs to compile for")
+    p.add_argument("--set", dest="overrides", action="append", default=[],
+                   metavar="SECTION.KEY=VALUE",
+                   help="override a value in every scenario (repeatable)")
+    p.add_argument("--floes", metavar="N1,N2,...",
+                   help="also the benchmark scene at these floe counts (icetank bench --floes "
+                        "N, --sweep)")
+    p.add_argument("--precision", choices=("f32", "f64"), default="f64",
+                   help="the benchmark scene's precision (default f64; a scenario names its "
+                        "own)")
+    p.add_argument("--jobs", type=int, metavar="N",
+                   help="compile processes at a time (default: one per core)")
+    p.add_argument("--threads", type=int, metavar="N",
+                   help="compile for runs with N CPU threads (ICETANK_CPU_THREADS; a Dask "
+                        "sweep gives each worker cores / workers); default this machine's")
+    p.add_argument("--json", action="store_true", help="print one JSON summary as the last line")
+    p.set_defaults(func=cmd_compile)
 
     p = sub.add_parser("tow", help="towing test: the carriage tows the vessel through the ice")
     _scenario_args(p)

@@ -110,10 +110,7 @@ def run_bench(n_floes: int, seconds: float = 5.0, dt: float = 0.01, arch: str = 
     # cpu_parallel, two threads or more); elsewhere "auto" is the solver's default
     auto = want_both and tank.execution == "cpu-pipelined"
     if stir > 0.0:
-        rng = np.random.default_rng(seed + 1)
-        n = tank.n_floes
-        r = tank._to_user(tank.m.radius.to_numpy()[:n].astype(np.float64))
-        tank.set_floe_velocity(rng.normal(0.0, stir, (n, 2)), rng.normal(0.0, 1.0, n) * stir / r)
+        stir_field(tank, stir, seed)
     tank.advance(warmup_steps * dt)
     steps = int(round(seconds / dt))
     if profile:
@@ -167,6 +164,48 @@ def run_bench(n_floes: int, seconds: float = 5.0, dt: float = 0.01, arch: str = 
     )
     tank.close()
     return out
+
+
+def stir_field(tank, stir: float, seed: int = 0) -> None:
+    """Give every floe a random velocity (each component normal with standard deviation
+    ``stir``, m/s) and a yaw rate of ``stir / radius`` times a standard normal: the bench's
+    ``--stir``."""
+    rng = np.random.default_rng(seed + 1)
+    n = tank.n_floes
+    r = tank._to_user(tank.m.radius.to_numpy()[:n].astype(np.float64))
+    tank.set_floe_velocity(rng.normal(0.0, stir, (n, 2)), rng.normal(0.0, 1.0, n) * stir / r)
+
+
+def compile_bench_kernels(n_floes: int, path: str, precision: str = "f64",
+                          seconds: float = 0.2) -> str:
+    """Launch every kernel that :func:`run_bench` (both step kernels, the default) launches
+    for a field of ``n_floes``, on one step path: ``"pipelined"``, or ``"serial"`` (the
+    one-thread step, plus the put-back of :func:`time_both_paths` and the phase-by-phase
+    kernels of a profiled run), for ``seconds`` of a
+    stirred field. So that one process can compile the one path while another compiles the
+    other (``icetank compile --floes``); Taichi keeps both in its cache. Returns the tank's
+    execution."""
+    from . import runtime
+    from .pathchoice import PIPELINED, SERIAL, FixedPath
+
+    if path not in (SERIAL, PIPELINED):
+        raise ValueError(f"path={path!r}: allowed {SERIAL!r} or {PIPELINED!r}")
+    runtime.init("cpu", precision)
+    tank = bench_scene(n_floes, pipeline=True)  # as run_bench(pipeline="auto") builds it
+    execution = tank.execution
+    if execution == "cpu-pipelined":
+        tank.path_chooser = FixedPath(path)
+    stir_field(tank, 0.05)
+    tank.advance(max(1, int(round(seconds / tank.solver.dt))) * tank.solver.dt)
+    if path == SERIAL:
+        if execution == "cpu-pipelined":
+            _load_fields(tank, _save_fields(tank))
+        tank.path_chooser = None
+        tank.profile = True  # the phase-by-phase kernels of the CLI's profiled run
+        tank.advance(2 * tank.solver.dt)
+    tank.s.cn.to_numpy()
+    tank.close()
+    return execution
 
 
 def _save_fields(tank) -> dict:
