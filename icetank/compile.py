@@ -145,12 +145,12 @@ def run_jobs(jobs: list[Job], n_jobs: int | None = None, threads: int | None = N
 
     Returns dict(rows=[...] in the order of ``jobs``: target, path, status, message,
     wall_s, kernel_opt, threads), wall_s (the whole), jobs (processes at a time)."""
-    n = max(1, int(n_jobs or os.cpu_count() or 1))
+    n = min(max(1, int(n_jobs or os.cpu_count() or 1)), max(1, len(jobs)))
     env = {} if threads is None else {"ICETANK_CPU_THREADS": str(int(threads))}
     ctx = multiprocessing.get_context("spawn")
     t0 = time.perf_counter()
     rows: list[dict] = [{} for _ in jobs]
-    with concurrent.futures.ProcessPoolExecutor(max_workers=min(n, max(1, len(jobs))),
+    with concurrent.futures.ProcessPoolExecutor(max_workers=n,
                                                 mp_context=ctx, initializer=_child_env,
                                                 initargs=(env,),
                                                 max_tasks_per_child=1) as pool:
