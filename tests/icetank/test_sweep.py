@@ -109,6 +109,9 @@ def test_shipped_example_sweep_is_valid():
      {"solver.dt": {0.01}, "solver.contact_margin": {0.005}}),
     ("case1_half_step_seeds.toml", "case1.toml", 10,
      {"solver.dt": {0.005}, "solver.contact_margin": {0.002}}),
+    ("exp4100_half_step_margin_seeds.toml", "exp4100.toml", 2 * 10,
+     {"solver.dt": {0.005}, "solver.contact_margin": {0.001, 0.002},
+      "ice.concentration": {0.9}, "run.speed": {0.1}}),
 ])
 def test_shipped_study_sweeps_are_valid(name, scenario, n_cases, varied):
     """The README's seed studies load, resolve to the shipped scenario and set what they
