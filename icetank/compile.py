@@ -108,6 +108,10 @@ def _threads_here() -> int:
 
 
 def _child_env(env: dict) -> None:
+    import signal
+
+    # Ctrl-C reaches the whole process group: the parent stops the jobs (no traceback each)
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     os.environ.update(env)
 
 
@@ -144,16 +148,19 @@ def run_jobs(jobs: list[Job], n_jobs: int | None = None, threads: int | None = N
     """Run the jobs, ``n_jobs`` at a time (default: one per core), each in a new process.
 
     Returns dict(rows=[...] in the order of ``jobs``: target, path, status, message,
-    wall_s, kernel_opt, threads), wall_s (the whole), jobs (processes at a time)."""
+    wall_s, kernel_opt, threads), wall_s (the whole), jobs (processes at a time). Ctrl-C
+    (KeyboardInterrupt) stops the running jobs at once and is raised again; the kernels of
+    the jobs that finished are in the cache, those of a stopped job are not (Taichi writes
+    its cache when a process ends)."""
     n = min(max(1, int(n_jobs or os.cpu_count() or 1)), max(1, len(jobs)))
     env = {} if threads is None else {"ICETANK_CPU_THREADS": str(int(threads))}
     ctx = multiprocessing.get_context("spawn")
     t0 = time.perf_counter()
     rows: list[dict] = [{} for _ in jobs]
-    with concurrent.futures.ProcessPoolExecutor(max_workers=n,
-                                                mp_context=ctx, initializer=_child_env,
-                                                initargs=(env,),
-                                                max_tasks_per_child=1) as pool:
+    pool = concurrent.futures.ProcessPoolExecutor(max_workers=n, mp_context=ctx,
+                                                  initializer=_child_env, initargs=(env,),
+                                                  max_tasks_per_child=1)
+    try:
         futs = {pool.submit(_run_job, j): i for i, j in enumerate(jobs)}
         for f in concurrent.futures.as_completed(futs):
             i = futs[f]
@@ -162,6 +169,15 @@ def run_jobs(jobs: list[Job], n_jobs: int | None = None, threads: int | None = N
             except Exception as e:  # the process died (killed, out of memory)
                 rows[i] = dict(target=jobs[i].label, path=jobs[i].path, status="failed",
                                message=f"{type(e).__name__}: {e}", wall_s=float("nan"))
+    except BaseException:  # Ctrl-C: stop the jobs now, not after their compiles
+        procs = list((getattr(pool, "_processes", None) or {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        for p in procs:
+            p.terminate()
+        for p in procs:
+            p.join(5)
+        raise
+    pool.shutdown(wait=True)
     return dict(rows=rows, wall_s=time.perf_counter() - t0, jobs=n,
                 failed=sum(r.get("status") != "complete" for r in rows))
 

@@ -91,3 +91,44 @@ def test_a_run_after_compile_finds_all_its_kernels(tmp_path):
     run("tow", scen, *tow, "--no-progress", "--out", str(tmp_path / "tow.nc"))
     run("bench", "--floes", "300", "--seconds", "0.2", "--stir", "0.05")
     assert _cache_files(cache) - before == set()
+
+
+def _children(pid: int) -> list[int]:
+    out = subprocess.run(["pgrep", "-P", str(pid)], capture_output=True, text=True).stdout
+    return [int(x) for x in out.split()]
+
+
+@pytest.mark.slow
+def test_ctrl_c_stops_the_jobs_at_once(tmp_path):
+    """SIGINT while the jobs compile stops them at once: the command exits with status 130,
+    no job process is left, and no job finished (an empty cache stays empty: Taichi writes
+    its cache when a process ends, and a stopped job never ends its compile). Sent to the
+    command's own process only (``kill -INT``): the jobs ignore SIGINT, so that a terminal's
+    Ctrl-C, which reaches the whole process group, gives no traceback per job, and the
+    command must stop them itself (before that it waited for their compiles to end: this
+    test then failed with the jobs' kernels in the cache). Sent as soon as both job
+    processes run, well before a job can end (15 s or more from an empty cache)."""
+    import signal
+    import time
+
+    cache = tmp_path / "cache"
+    env = dict(os.environ, TI_OFFLINE_CACHE_FILE_PATH=str(cache))
+    env.setdefault("ICETANK_KERNEL_OPT", "fast")
+    p = subprocess.Popen([sys.executable, "-m", "icetank.cli", "compile", "--floes", "300",
+                          "--jobs", "2"], env=env, stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, start_new_session=True,
+                         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    t0 = time.time()
+    while len(_children(p.pid)) < 2 and time.time() - t0 < 60 and p.poll() is None:
+        time.sleep(0.1)
+    kids = _children(p.pid)
+    assert len(kids) >= 2, "the job processes did not start"
+    time.sleep(1.0)
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode == 130, err[-2000:]
+    assert "interrupted" in err
+    assert "Traceback" not in err
+    for k in kids:
+        assert not os.path.exists(f"/proc/{k}") or open(f"/proc/{k}/stat").read().split()[2] == "Z"
+    assert _cache_files(cache) == set()
