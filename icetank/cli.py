@@ -141,6 +141,19 @@ def cmd_field(args) -> int:
     return EXIT_OK
 
 
+def _floe_counts(text: str, what: str) -> list[int]:
+    """A comma-separated list of floe counts >= 10 (``what``: the command and option, for the
+    error)."""
+    try:
+        sizes = [int(x) for x in text.split(",") if x.strip()]
+    except ValueError:
+        sizes = []
+    if not sizes or min(sizes) < 10:
+        raise ScenarioError([f"{what} must be a comma-separated list of floe counts >= 10 "
+                             f"(got {text!r})"])
+    return sizes
+
+
 def cmd_bench(args) -> int:
     from icetank.bench import format_bench, run_bench_cli
 
@@ -160,13 +173,7 @@ def cmd_bench(args) -> int:
     if args.sweep:
         from icetank.bench import format_sweep, run_sweep_cli
 
-        try:
-            sizes = [int(x) for x in args.sweep.split(",") if x.strip()]
-        except ValueError:
-            sizes = []
-        if not sizes or min(sizes) < 10:
-            raise ScenarioError([f"bench: --sweep must be a comma-separated list of floe "
-                                 f"counts >= 10 (got {args.sweep!r})"])
+        sizes = _floe_counts(args.sweep, "bench: --sweep")
         summary = run_sweep_cli(args, sizes)
         print(format_sweep(summary), flush=True)
         if args.json:
@@ -182,15 +189,7 @@ def cmd_bench(args) -> int:
 def cmd_compile(args) -> int:
     from icetank.compile import format_jobs, plan_jobs, run_jobs
 
-    floes: list[int] = []
-    if args.floes:
-        try:
-            floes = [int(x) for x in args.floes.split(",") if x.strip()]
-        except ValueError:
-            floes = []
-        if not floes or min(floes) < 10:
-            raise ScenarioError([f"compile: --floes must be a comma-separated list of floe "
-                                 f"counts >= 10 (got {args.floes!r})"])
+    floes = _floe_counts(args.floes, "compile: --floes") if args.floes else []
     if not args.scenarios and not floes:
         raise ScenarioError(["compile: give a scenario file, or --floes for the benchmark "
                              "scene"])

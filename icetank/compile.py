@@ -98,13 +98,15 @@ def plan_jobs(scenarios: list[str], overrides: list[str], floes: list[int],
 
 
 def _threads_here() -> int:
-    raw = os.environ.get("ICETANK_CPU_THREADS", "").strip()
-    if raw:
-        try:
-            return max(1, int(raw))
-        except ValueError:
-            return 1
-    return os.cpu_count() or 1
+    """The thread count a run started from here gets (``ICETANK_CPU_THREADS``, else all
+    cores, as :func:`taichi_ice.runtime.init` decides)."""
+    from icetank.scenario import ScenarioError
+    from taichi_ice.runtime import env_cpu_threads
+
+    try:
+        return env_cpu_threads() or os.cpu_count() or 1
+    except ValueError as e:
+        raise ScenarioError([f"compile: {e}"]) from None
 
 
 def _child_env(env: dict) -> None:

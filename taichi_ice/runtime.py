@@ -113,15 +113,8 @@ def init(arch: str = "cpu", precision: str = "f64", *, cpu_threads: int | None =
               advanced_optimization=(kernel_opt == "full"))
     if not os.environ.get("TI_OFFLINE_CACHE_MAX_SIZE_OF_FILES", "").strip():
         kw["offline_cache_max_size_of_files"] = KERNEL_CACHE_BYTES
-    if cpu_threads is None and os.environ.get("ICETANK_CPU_THREADS", "").strip():
-        raw = os.environ["ICETANK_CPU_THREADS"].strip()
-        try:
-            cpu_threads = int(raw)
-        except ValueError:
-            cpu_threads = 0
-        if cpu_threads < 1:
-            raise ValueError(f"environment variable ICETANK_CPU_THREADS={raw!r}: must be an "
-                             "integer >= 1")
+    if cpu_threads is None:
+        cpu_threads = env_cpu_threads()
     if cpu_threads is not None and int(cpu_threads) < 1:
         raise ValueError(f"cpu_threads={cpu_threads!r}: must be an integer >= 1")
     if arch == "cpu":
@@ -136,8 +129,7 @@ def init(arch: str = "cpu", precision: str = "f64", *, cpu_threads: int | None =
                 "arch='gpu' requested but no CUDA device is available to Taichi; "
                 "use arch='cpu'")
     _STATE.update(initialized=True, arch=arch, precision=precision, kernel_opt=kernel_opt,
-                  generation=int(_STATE.get("generation", 0)) + 1,
-                  ti_arch=ti.cpu if arch == "cpu" else ti.cuda, ti_kw=kw)
+                  generation=int(_STATE.get("generation", 0)) + 1, ti_kw=kw)
 
 
 def restart() -> None:
@@ -154,8 +146,24 @@ def restart() -> None:
     """
     _require()
     ti.reset()
-    ti.init(arch=_STATE["ti_arch"], **_STATE["ti_kw"])
+    ti.init(arch=ti.cpu if _STATE["arch"] == "cpu" else ti.cuda, **_STATE["ti_kw"])
     _STATE["generation"] = int(_STATE.get("generation", 0)) + 1
+
+
+def env_cpu_threads() -> int | None:
+    """The thread count that ``ICETANK_CPU_THREADS`` names (None when unset or blank); a
+    clear error naming the variable for anything but an integer >= 1."""
+    raw = os.environ.get("ICETANK_CPU_THREADS", "").strip()
+    if not raw:
+        return None
+    try:
+        n = int(raw)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise ValueError(f"environment variable ICETANK_CPU_THREADS={raw!r}: must be an "
+                         "integer >= 1")
+    return n
 
 
 def _kernel_opt(value: str | None) -> str:

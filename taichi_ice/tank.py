@@ -191,7 +191,6 @@ def _restart_loses_nothing() -> bool:
         import gc
 
         gc.collect()  # a tank that is unreachable but held in a reference cycle
-        live = _live()
         if live["pairs"] > 0:
             return False
     return _tree_count() == live["trees"] and bool(ti.lang.impl._root_fb.empty)
