@@ -74,36 +74,60 @@ def _both_text(both: dict) -> str:
             "floe-step")
 
 
+def _bench_kw(args, precision: str) -> dict:
+    """The keyword arguments of :func:`taichi_ice.bench.run_bench` that the CLI's options
+    give, bar the floe count, the stirring speed and profiling."""
+    return dict(seconds=args.seconds, dt=args.dt, arch=args.arch, precision=precision,
+                iterations=args.iterations, cpu_parallel=bool(getattr(args, "cpu_parallel",
+                                                                      False)),
+                tolerance=args.tolerance, pipeline=_pipeline(args), scheme=_scheme(args))
+
+
 def run_bench_cli(args) -> dict:
-    """Timed runs (no profiling), then one short profiled run for the split by phase."""
+    """Timed runs (no profiling), then one short profiled run for the split by phase. With
+    ``--peer`` each of the ``--repeat`` timed runs is followed by a run of the peer, so that a
+    slow spell of the machine falls on both; the ratio is that of the two medians, and the
+    ratio of each pair is kept too."""
     from taichi_ice.bench import run_bench
     from taichi_ice.runtime import init
 
     precision = args.precision or "f64"
     init(arch=args.arch, precision=precision)
-    par = bool(getattr(args, "cpu_parallel", False))
-    pipe = _pipeline(args)
-    runs = [run_bench(args.floes, args.seconds, dt=args.dt, arch=args.arch,
-                      precision=precision, iterations=args.iterations, cpu_parallel=par,
-                      stir=args.stir, tolerance=args.tolerance, pipeline=pipe,
-                      scheme=_scheme(args))
-            for _ in range(max(1, args.repeat))]
+    kw = _bench_kw(args, precision)
+    runs, peers = [], []
+    for _ in range(max(1, args.repeat)):
+        runs.append(run_bench(args.floes, stir=args.stir, **kw))
+        if args.peer:
+            peers.append(run_peer(args.floes, args.seconds, args.stir))
     rtfs = [r["realtime_factor"] for r in runs]
     out = dict(runs[0])
     out["realtime_factor"] = statistics.median(rtfs)
     out["ns_per_floe_step"] = statistics.median(r["ns_per_floe_step"] for r in runs)
     out["realtime_factor_runs"] = rtfs
-    prof = run_bench(args.floes, min(args.seconds, 1.0), dt=args.dt, arch=args.arch,
-                     precision=precision, iterations=args.iterations, profile=True,
-                     cpu_parallel=par, stir=args.stir, tolerance=args.tolerance,
-                     pipeline=pipe, scheme=_scheme(args))
+    prof = run_bench(args.floes, stir=args.stir, profile=True,
+                     **dict(kw, seconds=min(args.seconds, 1.0)))
     out["phase_ms_per_step"] = prof["phase_ms_per_step"]
     out["profiled_realtime_factor"] = prof["realtime_factor"]
     if args.peer:
-        peer = run_peer(args.floes, args.seconds, args.stir)
-        out["peer_pymunk"] = peer
-        if "realtime_factor" in peer and peer["realtime_factor"] > 0:
-            out["ratio_to_peer"] = out["realtime_factor"] / peer["realtime_factor"]
+        out.update(peer_summary(rtfs, peers))
+    return out
+
+
+def peer_summary(rtfs: list[float], peers: list[dict]) -> dict:
+    """The peer's figures beside ours (``rtfs``: our real-time factor in each repeat,
+    ``peers``: the peer run that followed each). ``peer_pymunk``: the first peer run's
+    figures with the median of the real-time factors of those that succeeded;
+    ``ratio_to_peer``: our median over the peer's median; ``ratio_to_peer_runs``: each
+    repeat's ratio (None where the peer failed)."""
+    ok = [p["realtime_factor"] for p in peers if p.get("realtime_factor", 0) > 0]
+    if not ok:
+        return dict(peer_pymunk=peers[0] if peers else {"error": "peer not run"})
+    first = next(p for p in peers if p.get("realtime_factor", 0) > 0)
+    out = dict(peer_pymunk=dict(first, realtime_factor=statistics.median(ok)),
+               peer_realtime_factor_runs=[p.get("realtime_factor") for p in peers])
+    out["ratio_to_peer"] = statistics.median(rtfs) / statistics.median(ok)
+    out["ratio_to_peer_runs"] = [r / p["realtime_factor"] if p.get("realtime_factor", 0) > 0
+                                 else None for r, p in zip(rtfs, peers)]
     return out
 
 
@@ -131,61 +155,99 @@ def format_bench(out: dict) -> str:
         p = out["peer_pymunk"]
         if "realtime_factor" in p:
             pst = f", stirred at {p['stir']:g} m/s" if p.get("stir") else ""
-            lines.append(f"peer pymunk: realtime_factor={p['realtime_factor']:.3f} "
+            prs = out.get("peer_realtime_factor_runs") or []
+            med = f" (median of {len(prs)})" if len(prs) > 1 else ""
+            lines.append(f"peer pymunk: realtime_factor={p['realtime_factor']:.3f}{med} "
                          f"floes={int(p.get('floes', 0))}{pst}; ratio icetank/pymunk = "
                          f"{out.get('ratio_to_peer', float('nan')):.2f}")
+            pairs = out.get("ratio_to_peer_runs") or []
+            if len(pairs) > 1:
+                lines.append("ratio in each repeat (our run, then the peer's): " + " / ".join(
+                    "failed" if x is None else f"{x:.2f}" for x in pairs))
         else:
             lines.append(f"peer pymunk: {p.get('error')}")
     return "\n".join(lines)
 
 
+def _one_execution(executions: list[str]) -> str:
+    """The step kernel of a set of runs: the one they share, or ``"per run"``."""
+    return executions[0] if len(set(executions)) == 1 else "per run"
+
+
 def run_sweep_cli(args, sizes: list[int]) -> dict:
-    """Cost per floe-step across field sizes: for each N the median of ``--repeat`` timed runs
-    (no profiling), all in this one process, plus the spread max/min of the medians."""
-    from taichi_ice.bench import run_bench
+    """Cost per floe-step across field sizes, all in this one process: ``--repeat`` rounds,
+    each timing every size once in the order given, so that a slow spell of the machine
+    falls on every size alike. Each size's figure is the median over the rounds; the growth
+    is the last size's median over the first's, and each round's own growth is kept too
+    (``growth_runs``), with the spread max/min of the medians."""
+    from taichi_ice.bench import run_bench, similar_scene
     from taichi_ice.runtime import init
 
     precision = args.precision or "f64"
     init(arch=args.arch, precision=precision)
-    par = bool(getattr(args, "cpu_parallel", False))
-    pipe = _pipeline(args)
+    kw = _bench_kw(args, precision)
+    equal = bool(getattr(args, "equal_work", False))
+    scenes = [similar_scene(n, sizes[0], args.stir) if equal else (args.stir, {})
+              for n in sizes]
+    rounds = max(1, args.repeat)
+    runs: list[list[dict]] = [[] for _ in sizes]
+    for _ in range(rounds):
+        for k, (n, (stir, solver_kw)) in enumerate(zip(sizes, scenes)):
+            runs[k].append(run_bench(n, stir=stir, solver_kw=solver_kw, **kw))
     rows = []
-    for n in sizes:
-        runs = [run_bench(n, args.seconds, dt=args.dt, arch=args.arch, precision=precision,
-                          iterations=args.iterations, cpu_parallel=par, stir=args.stir,
-                          tolerance=args.tolerance, pipeline=pipe, scheme=_scheme(args))
-                for _ in range(max(1, args.repeat))]
-        rows.append(dict(floes=runs[0]["floes"], requested=n,
-                         realtime_factor=statistics.median(r["realtime_factor"] for r in runs),
-                         ns_per_floe_step=statistics.median(r["ns_per_floe_step"]
-                                                            for r in runs),
+    for n, (stir, solver_kw), rs in zip(sizes, scenes, runs):
+        ns = [r["ns_per_floe_step"] for r in rs]
+        rows.append(dict(floes=rs[0]["floes"], requested=n, stir=stir, solver=solver_kw,
+                         realtime_factor=statistics.median(r["realtime_factor"] for r in rs),
+                         ns_per_floe_step=statistics.median(ns),
+                         ns_per_floe_step_runs=ns,
                          contacts_per_floe=statistics.median(r["contacts_per_floe"]
-                                                             for r in runs),
-                         execution=runs[0]["execution"], runs=len(runs),
-                         path_ns_per_floe_step=runs[0]["path_ns_per_floe_step"]))
+                                                             for r in rs),
+                         execution=_one_execution([r["execution"] for r in rs]),
+                         runs=len(rs), executions=[r["execution"] for r in rs],
+                         path_ns_per_floe_step=rs[0]["path_ns_per_floe_step"]))
     c = [r["ns_per_floe_step"] for r in rows]
-    ex = {r["execution"] for r in rows}
-    return dict(sweep=rows, spread=max(c) / min(c), growth=c[-1] / c[0], dt=args.dt,
+    ex = {e for r in rows for e in r["executions"]}
+    growth_runs = [b["ns_per_floe_step"] / a["ns_per_floe_step"]
+                   for a, b in zip(runs[0], runs[-1])]
+    return dict(sweep=rows, spread=max(c) / min(c), growth=c[-1] / c[0],
+                growth_runs=growth_runs, dt=args.dt,
                 iterations=args.iterations, tolerance=args.tolerance,
-                scheme=_scheme(args), precision=precision, kernel_opt=runs[0]["kernel_opt"],
-                execution=ex.pop() if len(ex) == 1 else "per size", stir=args.stir)
+                scheme=_scheme(args), precision=precision, kernel_opt=runs[0][0]["kernel_opt"],
+                execution=ex.pop() if len(ex) == 1 else "per size", stir=args.stir,
+                equal_work=equal)
 
 
 def format_sweep(out: dict) -> str:
-    stir = f", stirred at {out['stir']} m/s" if out.get("stir") else ""
+    """The human-readable lines of ``icetank bench --sweep``."""
+    equal = out.get("equal_work", False)
+    stir = ""
+    if out.get("stir"):
+        stir = (f", stirred at {out['stir']} m/s, the speed, contact margin and slop scaled "
+                "with the floe length (equal work)" if equal else f", stirred at {out['stir']} m/s")
     stir += f", tolerance={out['tolerance']:g} m/s" if out.get("tolerance") else ""
     stir += f", {out['scheme']}" if out.get("scheme", "jacobi") != "jacobi" else ""
+    n_runs = out["sweep"][0]["runs"]
+    how_many = (f"median of {n_runs} rounds, each timing every size in turn" if n_runs > 1
+                else "one run each")
     lines = [f"cost per floe-step, {out['execution']}/{out['precision']}{_opt_text(out)}, "
-             f"dt={out['dt']} s, "
-             f"iterations={out['iterations']}{stir} (median of {out['sweep'][0]['runs']} "
-             "each):"]
+             f"dt={out['dt']} s, iterations={out['iterations']}{stir} ({how_many}):"]
     for r in out["sweep"]:
         both = r.get("path_ns_per_floe_step") or {}
-        how = f" {r['execution']} (of {_both_text(both)})" if both else ""
-        lines.append(f"  floes={r['floes']:7d} realtime_factor={r['realtime_factor']:8.3f} "
+        how = f" {r['execution']} (of {_both_text(both)})" if both and n_runs == 1 else ""
+        if n_runs > 1:
+            how = f" [{min(r['ns_per_floe_step_runs']):.0f}-{max(r['ns_per_floe_step_runs']):.0f}]"
+            how += f" {r['execution']}"
+        at = (f" stir={r['stir']:.4f} margin={1e3 * r['solver']['contact_margin']:.3f}mm"
+              if equal else "")
+        lines.append(f"  floes={r['floes']:7d}{at} realtime_factor={r['realtime_factor']:8.3f} "
                      f"ns_per_floe_step={r['ns_per_floe_step']:6.0f} "
                      f"contacts_per_floe={r['contacts_per_floe']:.2f}{how}")
     lines.append(f"spread (max/min ns per floe-step) = {out['spread']:.2f}; growth from "
                  f"{out['sweep'][0]['floes']} to {out['sweep'][-1]['floes']} floes = "
                  f"{out['growth']:.2f}x")
+    g = out.get("growth_runs") or []
+    if len(g) > 1:
+        lines.append("growth in each round: " + " / ".join(f"{x:.2f}x" for x in g)
+                     + f" (median {statistics.median(g):.2f}x)")
     return "\n".join(lines)

@@ -170,6 +170,11 @@ def cmd_bench(args) -> int:
     except ValueError as e:
         raise ScenarioError([f"bench: {e} (--dt, --iterations, --tolerance, --scheme, "
                              "--cpu-parallel, --arch)"]) from None
+    if args.repeat < 1:
+        raise ScenarioError([f"bench: --repeat must be >= 1 (got {args.repeat})"])
+    if args.equal_work and not (args.sweep and args.stir > 0):
+        raise ScenarioError(["bench: --equal-work scales --stir with the floe length across "
+                             "a --sweep: give both --sweep and --stir > 0"])
     if args.sweep:
         from icetank.bench import format_sweep, run_sweep_cli
 
@@ -385,7 +390,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scheme", choices=("jacobi", "gauss-seidel"), default="jacobi",
                    help="the contact solve's passes (solver.scheme; default jacobi); "
                         "gauss-seidel: the one-thread or pipelined CPU path only")
-    p.add_argument("--repeat", type=int, default=1, help="timed repetitions; the median is shown")
+    p.add_argument("--repeat", type=int, default=1,
+                   help="timed repetitions (>= 1); the median is shown. With --peer each "
+                        "repeat runs the peer after ours; with --sweep each repeat is a round "
+                        "over every size in turn")
     p.add_argument("--peer", action="store_true",
                    help="also run the pymunk peer scene (needs pymunk) and print the ratio")
     p.add_argument("--cpu-parallel", action="store_true",
@@ -401,6 +409,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--sweep", metavar="N1,N2,...",
                    help="cost per floe-step at each floe count (e.g. 1000,4000,16000,64000) "
                         "instead of one benchmark")
+    p.add_argument("--equal-work", action="store_true",
+                   help="with --sweep and --stir: make each size a scaled copy of the first "
+                        "(the stirring speed, solver.contact_margin and solver.slop times "
+                        "sqrt(N1 / N), with the floe length), so that every field does the same "
+                        "work per floe and the growth measures the solver, not the scene")
     p.add_argument("--json", action="store_true", help="print one JSON summary as the last line")
     p.set_defaults(func=cmd_bench)
 

@@ -15,7 +15,8 @@ import time
 
 import numpy as np
 
-__all__ = ["run_bench", "bench_scene", "remove_overlapping_floes", "time_both_paths"]
+__all__ = ["run_bench", "bench_scene", "remove_overlapping_floes", "time_both_paths",
+           "similar_scene"]
 
 HULL_START_T = (5.0, -9.0, 0.0)
 TOW_SPEED = 0.2
@@ -42,9 +43,12 @@ def remove_overlapping_floes(field, polygon_t: np.ndarray, margin: float = 0.0):
 
 def bench_scene(n_floes: int, *, dt: float = 0.01, iterations: int = 10, seed: int = 0,
                 breaking: bool = False, cpu_parallel: bool = False, tolerance: float = 0.0,
-                pipeline: bool | None = None, scheme: str = "jacobi"):
+                pipeline: bool | None = None, scheme: str = "jacobi",
+                solver_kw: dict | None = None):
     """Build the standard bench tank (requires :func:`taichi_ice.init` first). ``pipeline``:
-    ``solver.cpu_pipeline`` (None: the solver's default); ``scheme``: ``solver.scheme``."""
+    ``solver.cpu_pipeline`` (None: the solver's default); ``scheme``: ``solver.scheme``;
+    ``solver_kw``: further :class:`~taichi_ice.params.SolverParams` values (for example
+    :func:`similar_scene`'s)."""
     from .field import standard_bench_field
     from .hull import drillship_hull
     from .params import FrictionParams, SolverParams, TankParams
@@ -58,7 +62,7 @@ def bench_scene(n_floes: int, *, dt: float = 0.01, iterations: int = 10, seed: i
     tank = IceTank(field, hull, tank=TankParams(75.0, 18.0, 2.5), friction=FrictionParams(),
                    solver=SolverParams(dt=dt, iterations=iterations, breaking=breaking,
                                        cpu_parallel=cpu_parallel, tolerance=tolerance,
-                                       scheme=scheme,
+                                       scheme=scheme, **(solver_kw or {}),
                                        **({} if pipeline is None
                                           else dict(cpu_pipeline=bool(pipeline)))))
     tank.reset_vessel(HULL_START_T, (TOW_SPEED, 0.0, 0.0), mode="towing")
@@ -69,7 +73,7 @@ def run_bench(n_floes: int, seconds: float = 5.0, dt: float = 0.01, arch: str = 
               precision: str = "f64", iterations: int = 10, warmup_steps: int = 20,
               profile: bool = False, seed: int = 0, cpu_parallel: bool = False,
               stir: float = 0.0, tolerance: float = 0.0, pipeline: bool | str | None = None,
-              scheme: str = "jacobi") -> dict:
+              scheme: str = "jacobi", solver_kw: dict | None = None) -> dict:
     """Time the standard scene.
 
     ``stir`` (m/s, >= 0) gives every floe a random velocity before the warm-up (each
@@ -81,7 +85,8 @@ def run_bench(n_floes: int, seconds: float = 5.0, dt: float = 0.01, arch: str = 
     ``cpu_parallel`` or ``profile``), the timed run is run on both step kernels from the same
     warmed field (:func:`time_both_paths`) and the faster one's figures are returned;
     elsewhere as None.
-    ``scheme``: the contact solve's passes (``solver.scheme``).
+    ``scheme``: the contact solve's passes (``solver.scheme``). ``solver_kw``: further
+    solver values (:func:`bench_scene`).
 
     Returns
     -------
@@ -105,7 +110,7 @@ def run_bench(n_floes: int, seconds: float = 5.0, dt: float = 0.01, arch: str = 
         pipeline = True if want_both else None
     tank = bench_scene(n_floes, dt=dt, iterations=iterations, seed=seed,
                        cpu_parallel=cpu_parallel, tolerance=tolerance, pipeline=pipeline,
-                       scheme=scheme)
+                       scheme=scheme, solver_kw=solver_kw)
     # the tank's execution already says whether the pipeline runs here (CPU, not
     # cpu_parallel, two threads or more); elsewhere "auto" is the solver's default
     auto = want_both and tank.execution == "cpu-pipelined"
@@ -156,6 +161,7 @@ def run_bench(n_floes: int, seconds: float = 5.0, dt: float = 0.01, arch: str = 
         tolerance=tolerance,
         scheme=scheme,
         stir=stir,
+        solver_kw=dict(solver_kw or {}),
         max_penetration=res.max_penetration,
         tau_ice_b=res.tau_ice_b.tolist(),
         phase_ms_per_step={k: v / steps * 1e3 for k, v in tank.phase_s.items()}
@@ -164,6 +170,29 @@ def run_bench(n_floes: int, seconds: float = 5.0, dt: float = 0.01, arch: str = 
     )
     tank.close()
     return out
+
+
+def similar_scene(n_floes: int, n_ref: int, stir: float) -> tuple[float, dict]:
+    """The stirring speed and solver values that make the ``n_floes`` bench field a scaled
+    copy of the ``n_ref`` one in its floes' lengths: ``(stir * f, {contact_margin:
+    margin * f, slop: slop * f})`` with ``f = sqrt(n_ref / n_floes)`` and the solver's
+    default margin and slop.
+
+    The bench fields have one area and concentration at every size, so a floe's length goes
+    as ``1 / sqrt(n)``. Stirred at a speed in proportion, a field moves the same number of
+    floe lengths per step. The speculative margin (the distance a contact may close within a
+    step) and the slop (the band within which floes rest) are lengths that go with the
+    distance moved per step, so they scale alike. The neighbour skin, a pure cost setting of
+    the solver, stays at its default. So every size does the same work per floe: the
+    twenty-ninth round counted 0.75 / 0.74 / 0.73 contact points per floe at the end of a 1 s
+    window at 4 000 / 16 000 / 64 000 floes (``icetank bench --sweep 4000,16000,64000 --stir
+    0.05 --seconds 1 --equal-work``), against 0.75 / 0.93 / 1.21 with the stirring speed
+    scaled alone and 0.75 / 1.23 / 1.75 at one speed."""
+    from .params import SolverParams
+
+    f = (n_ref / n_floes) ** 0.5
+    d = SolverParams()
+    return stir * f, dict(contact_margin=d.contact_margin * f, slop=d.slop * f)
 
 
 def stir_field(tank, stir: float, seed: int = 0) -> None:

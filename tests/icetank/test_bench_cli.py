@@ -127,3 +127,151 @@ def test_bench_times_both_step_kernels_unless_one_is_pinned(capsys):
         assert main(base + [flag]) == 0
         out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
         assert (out["execution"], out["path_ns_per_floe_step"]) == (ex, {}), flag
+
+
+def _fake_bench(calls):
+    """A stand-in for ``taichi_ice.bench.run_bench`` that records each call and returns
+    figures that differ from call to call (so that a median over the wrong runs shows)."""
+    def run_bench(n, seconds=5.0, *, stir=0.0, profile=False, solver_kw=None, **kw):
+        k = len(calls)
+        calls.append((n, stir, profile, solver_kw))
+        ns = 100.0 + n / 50.0 + (37 * k) % 23
+        return dict(floes=n - 3, ns_per_floe_step=ns, realtime_factor=1e9 / (ns * n),
+                    contacts_per_floe=0.5 + 0.01 * k,
+                    execution=("cpu-serial", "cpu-pipelined")[k % 2],
+                    kernel_opt="fast", path_ns_per_floe_step={}, phase_ms_per_step={},
+                    stir=stir, dt=kw["dt"], iterations=kw["iterations"],
+                    precision=kw["precision"], tolerance=kw["tolerance"], scheme=kw["scheme"])
+    return run_bench
+
+
+def test_sweep_repeats_are_rounds_over_every_size_and_medians(monkeypatch, capsys):
+    """``--sweep --repeat R`` times every size once per round, in the order given, so that a
+    slow spell of the machine falls on every size; each size's figure is the median of its R
+    runs (checked against numpy), the growth the ratio of the last and first medians, and
+    each round's own growth is kept."""
+    import taichi_ice.bench as tb
+
+    calls = []
+    monkeypatch.setattr(tb, "run_bench", _fake_bench(calls))
+    sizes = [400, 1600, 6400]
+    assert main(["bench", "--sweep", ",".join(map(str, sizes)), "--stir", "0.05",
+                 "--repeat", "3", "--seconds", "0.1", "--json"]) == 0
+    out = capsys.readouterr().out
+    d = json.loads(out.strip().splitlines()[-1])
+    assert [c[0] for c in calls] == sizes * 3
+    assert all(c[1] == 0.05 and not c[2] for c in calls)
+    fake = _fake_bench([])  # the same figures again, call by call
+    kw = dict(dt=0.01, iterations=10, precision="f64", tolerance=0.0, scheme="jacobi")
+    ns = np.array([fake(n, **kw)["ns_per_floe_step"] for n in sizes * 3]).reshape(3, -1)
+    med = np.median(ns, axis=0)
+    rows = d["sweep"]
+    assert [r["ns_per_floe_step"] for r in rows] == pytest.approx(med, rel=1e-15)
+    assert [r["ns_per_floe_step_runs"] for r in rows] == ns.T.tolist()
+    assert d["growth"] == pytest.approx(med[-1] / med[0], rel=1e-15)
+    assert d["growth_runs"] == pytest.approx(ns[:, -1] / ns[:, 0], rel=1e-15)
+    assert d["spread"] == pytest.approx(med.max() / med.min(), rel=1e-15)
+    assert [r["execution"] for r in rows] == ["per run"] * 3
+    assert "median of 3 rounds" in out and "growth in each round" in out
+
+
+def test_equal_work_scales_speed_margin_and_slop_with_the_floe_length(monkeypatch, capsys):
+    """``--equal-work`` runs each size as a scaled copy of the first: the stirring speed,
+    ``solver.contact_margin`` and ``solver.slop`` in proportion to the floe length. Checked
+    against the mean floe length (square root of the mean area) of the generated bench fields
+    themselves, not against the formula. Tolerance 3 %: the fields are random Voronoi cells,
+    and a few floes more or fewer than requested move the mean area by about that at 500
+    floes. Without the flag every size gets the one speed and the solver's defaults."""
+    import taichi_ice.bench as tb
+    from taichi_ice import SolverParams
+    from taichi_ice.field import standard_bench_field
+
+    calls = []
+    monkeypatch.setattr(tb, "run_bench", _fake_bench(calls))
+    sizes = [500, 2000, 8000]
+    argv = ["bench", "--sweep", ",".join(map(str, sizes)), "--stir", "0.04", "--seconds",
+            "0.1", "--json"]
+    assert main(argv + ["--equal-work"]) == 0
+    d = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert d["equal_work"] is True
+    stirs = np.array([c[1] for c in calls])
+    margins = np.array([c[3]["contact_margin"] for c in calls])
+    slops = np.array([c[3]["slop"] for c in calls])
+    assert [r["stir"] for r in d["sweep"]] == stirs.tolist()
+    default = SolverParams()
+    assert (stirs[0], margins[0], slops[0]) == (0.04, default.contact_margin, default.slop)
+    length = np.array([np.sqrt(standard_bench_field(n, seed=0).area.mean()) for n in sizes])
+    for scaled in (stirs, margins, slops):
+        per_length = scaled / length
+        assert per_length == pytest.approx(per_length[0], rel=0.03)
+    calls.clear()
+    assert main(argv) == 0
+    capsys.readouterr()
+    assert [(c[1], c[3]) for c in calls] == [(0.04, {})] * 3
+
+
+def test_peer_repeats_alternate_with_ours_and_the_ratio_is_of_medians(monkeypatch, capsys):
+    """``--peer --repeat R``: each of our timed runs is followed by a peer run; the ratio is
+    our median real-time factor over the peer's median, a failed peer run is left out of the
+    median and reported as such, and each repeat's own ratio is kept."""
+    import icetank.bench as ib
+    import taichi_ice.bench as tb
+
+    calls = []
+    monkeypatch.setattr(tb, "run_bench", _fake_bench(calls))
+    peer_rtf = iter([0.30, None, 0.20, 0.50])
+
+    def fake_peer(n, seconds, stir=0.0):
+        calls.append(("peer", n, stir))
+        r = next(peer_rtf)
+        return {"error": "peer failed"} if r is None else {"floes": n, "realtime_factor": r,
+                                                            "stir": stir}
+
+    monkeypatch.setattr(ib, "run_peer", fake_peer)
+    assert main(["bench", "--floes", "300", "--seconds", "0.1", "--stir", "0.05", "--peer",
+                 "--repeat", "4", "--json"]) == 0
+    out = capsys.readouterr().out
+    d = json.loads(out.strip().splitlines()[-1])
+    kinds = ["peer" if c[0] == "peer" else ("profile" if c[2] else "ours") for c in calls]
+    assert kinds == ["ours", "peer"] * 4 + ["profile"]
+    ours = np.array(d["realtime_factor_runs"])
+    assert d["realtime_factor"] == pytest.approx(np.median(ours), rel=1e-15)
+    assert d["peer_pymunk"]["realtime_factor"] == pytest.approx(np.median([0.3, 0.2, 0.5]))
+    assert d["ratio_to_peer"] == pytest.approx(np.median(ours) / 0.3, rel=1e-15)
+    want = [ours[0] / 0.3, None, ours[2] / 0.2, ours[3] / 0.5]
+    assert [None if w is None else pytest.approx(w, rel=1e-15) for w in want] \
+        == d["ratio_to_peer_runs"]
+    assert "failed" in out and "(median of 4)" in out
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--repeat", "0"], "--repeat must be >= 1 (got 0)"),
+    (["--equal-work", "--stir", "0.05"], "--equal-work"),
+    (["--equal-work", "--sweep", "100,400"], "--stir > 0"),
+])
+def test_bad_repeat_or_equal_work_is_a_clear_input_error(argv, message, capsys):
+    assert main(["bench", "--floes", "100", "--seconds", "0.1", *argv]) == 2
+    assert message in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_equal_work_gives_every_size_the_same_contact_points_per_floe():
+    """What ``--equal-work`` is for: a field of 4 times the floes, stirred as its scaled copy
+    (:func:`taichi_ice.bench.similar_scene`), ends the timed window with the same contact
+    points per floe as the reference field, while at the reference's own speed and solver
+    values it has about twice as many (the smaller floes collide more often, and the margin
+    and slop are larger against them). Tolerance 10 %: a count at one instant over some 1 000
+    contact points (a few per cent of sampling noise), in two different random fields whose
+    walls take different shares of their floes; the twenty-ninth round measured 0.494 and
+    0.499 here."""
+    from taichi_ice.bench import run_bench, similar_scene
+
+    def points(n, equal):
+        stir, kw = similar_scene(n, 2000, 0.05) if equal else (0.05, {})
+        return run_bench(n, seconds=1.0, stir=stir, solver_kw=kw,
+                         pipeline=False)["contacts_per_floe"]
+
+    ref = points(2000, False)
+    assert 0.3 < ref < 0.8  # the stirred field is in contact, not at rest or jammed
+    assert points(8000, True) == pytest.approx(ref, rel=0.10)
+    assert points(8000, False) > 1.5 * ref
