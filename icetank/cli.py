@@ -173,8 +173,9 @@ def cmd_bench(args) -> int:
     if args.repeat < 1:
         raise ScenarioError([f"bench: --repeat must be >= 1 (got {args.repeat})"])
     if args.equal_work and not (args.sweep and args.stir > 0):
-        raise ScenarioError(["bench: --equal-work scales --stir with the floe length across "
-                             "a --sweep: give both --sweep and --stir > 0"])
+        raise ScenarioError(["bench: --equal-work runs each --sweep size as a scaled copy of "
+                             "the first (the --stir speed, contact margin and slop with the "
+                             "floe length): give both --sweep and --stir > 0"])
     if args.sweep:
         from icetank.bench import format_sweep, run_sweep_cli
 
