@@ -119,11 +119,11 @@ def peer_summary(rtfs: list[float], peers: list[dict]) -> dict:
     figures with the median of the real-time factors of those that succeeded;
     ``ratio_to_peer``: our median over the peer's median; ``ratio_to_peer_runs``: each
     repeat's ratio (None where the peer failed)."""
-    ok = [p["realtime_factor"] for p in peers if p.get("realtime_factor", 0) > 0]
-    if not ok:
+    good = [p for p in peers if p.get("realtime_factor", 0) > 0]
+    if not good:
         return dict(peer_pymunk=peers[0] if peers else {"error": "peer not run"})
-    first = next(p for p in peers if p.get("realtime_factor", 0) > 0)
-    out = dict(peer_pymunk=dict(first, realtime_factor=statistics.median(ok)),
+    ok = [p["realtime_factor"] for p in good]
+    out = dict(peer_pymunk=dict(good[0], realtime_factor=statistics.median(ok)),
                peer_realtime_factor_runs=[p.get("realtime_factor") for p in peers])
     out["ratio_to_peer"] = statistics.median(rtfs) / statistics.median(ok)
     out["ratio_to_peer_runs"] = [r / p["realtime_factor"] if p.get("realtime_factor", 0) > 0
@@ -234,10 +234,13 @@ def format_sweep(out: dict) -> str:
              f"dt={out['dt']} s, iterations={out['iterations']}{stir} ({how_many}):"]
     for r in out["sweep"]:
         both = r.get("path_ns_per_floe_step") or {}
-        how = f" {r['execution']} (of {_both_text(both)})" if both and n_runs == 1 else ""
         if n_runs > 1:
-            how = f" [{min(r['ns_per_floe_step_runs']):.0f}-{max(r['ns_per_floe_step_runs']):.0f}]"
-            how += f" {r['execution']}"
+            ns = r["ns_per_floe_step_runs"]
+            how = f" [{min(ns):.0f}-{max(ns):.0f}] {r['execution']}"
+        elif both:
+            how = f" {r['execution']} (of {_both_text(both)})"
+        else:
+            how = ""
         at = (f" stir={r['stir']:.4f} margin={1e3 * r['solver']['contact_margin']:.3f}mm"
               if equal else "")
         lines.append(f"  floes={r['floes']:7d}{at} realtime_factor={r['realtime_factor']:8.3f} "
