@@ -277,9 +277,10 @@ class Solver:
         "lets them close the gap within the step and no further; it should cover the closing "
         "distance of one step (the default is 0.2 m/s, the case studies' largest ice drift, "
         "times the default 0.01 s); keep it at 2 mm or more with a finer step (1 mm at 0.005 s "
-        "gave outlying late loads in Case 2, README 'A twenty-seventh round'). Until the "
-        "twenty-fourth round every gap inside it counted as touching and the ice loads moved "
-        "with it (README, 'A twenty-fourth round')",
+        "gave outlying late loads in Case 2, docs/performance-log.md, 'A twenty-seventh "
+        "round'). Until the twenty-fourth round every gap inside it counted as touching and "
+        "the ice loads moved "
+        "with it (docs/performance-log.md, 'A twenty-fourth round')",
         lo=0.0, hi=0.05)
     breaking_load_time: float = spec(
         0.05, "s", "averaging time of the bending load that breaks a floe", lo=0.0,

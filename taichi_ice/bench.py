@@ -262,7 +262,7 @@ def time_both_paths(tank, steps: int) -> dict:
     """Run ``steps`` steps from the tank's present field on the one-thread step kernel,
     put the field back, and run them again on the pipelined kernel: the same simulated
     stretch timed on both (one thread first: on one of this project's 2-core machines a
-    one-thread launch right after pipelined ones ran slower for a while, README "A
+    one-thread launch right after pipelined ones ran slower for a while, docs/performance-log.md, "A
     fourteenth round"). Each kernel first runs one untimed step (it compiles, or loads from
     Taichi's cache), undone. The tank is left at the end of the pipelined run, which is
     where it would be after ``steps`` steps on either (the kernels agree bit for bit). It

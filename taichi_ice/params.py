@@ -208,18 +208,18 @@ class SolverParams:
         drop to zero), so that converged contacts go quiet and the exact skips pass them by
         (:func:`taichi_ice.solver.contact.update_unit`). Each such contact's velocity error
         may then stay up to ``tolerance``, of either sign. The vessel's contacts are always
-        solved exactly. Measured in Case 2 over ten sensor seeds (README, "An eighth
-        round"): 1e-4 leaves the DP errors alone and lowers the mean sway ice load by about
-        4 % (two standard errors)
+        solved exactly. Measured in Case 2 over ten sensor seeds (docs/performance-log.md, "An
+        eighth round"): 1e-4 leaves the DP errors alone and lowers the mean sway ice load by
+        about 4 % (two standard errors)
     scheme : the contact solve's passes, ``"jacobi"`` (default) or ``"gauss-seidel"``.
         Jacobi: every contact of a pass sees the bodies as the previous pass left them, with
         each body's mass split among its contacts; it runs on every path (threaded CPU, GPU)
         with the same results. Gauss-Seidel (projected Gauss-Seidel): every contact sees the
         updates of the contacts before it in the pass, with the bodies' full masses; it
-        converges in fewer passes (README, "A fifteenth round": in Case 2's packed field 5
-        Gauss-Seidel passes leave less error in the hull load than 10 Jacobi ones) and
-        runs on the one-thread and pipelined CPU paths only (bit-identical between them);
-        ``cpu_parallel`` and the GPU refuse it
+        converges in fewer passes (docs/performance-log.md, "A fifteenth round": in Case 2's
+        packed field 5 Gauss-Seidel passes leave less error in the hull load than 10 Jacobi
+        ones) and runs on the one-thread and pipelined CPU paths only (bit-identical between
+        them); ``cpu_parallel`` and the GPU refuse it
     capacity_factor : floe capacity = ceil(capacity_factor * N0), [1, 16]
     max_contacts_per_floe : contact slots owned by one floe, [4, 128]
     contact_margin : m, [0, 1]; speculative contact distance: bodies closer than this get a

@@ -3,9 +3,10 @@
 ``solver.cpu_pipeline_auto`` (with ``solver.cpu_pipeline``): the tank times its launches and
 runs whichever of the two paths was faster at the last check. Both paths give the same
 results bit for bit, so the choice changes the wall time only. It guards against the two
-cases where the pipeline loses (measured on the 2-core reference machine, README "An
-eleventh round"): another job on the second core (the spinning threads then ran 1.5 times
-slower than one thread), and small or sparse fields whose grid walk is most of the step.
+cases where the pipeline loses (measured on the 2-core reference machine,
+docs/performance-log.md, "An eleventh round"): another job on the second core (the spinning
+threads then ran 1.5 times slower than one thread), and small or sparse fields whose grid walk
+is most of the step.
 
 Pure Python; :class:`~taichi_ice.tank.IceTank` asks :meth:`PathChooser.next_path` before a
 launch and reports the launch's wall time with :meth:`PathChooser.record`.
@@ -40,9 +41,9 @@ class PathChooser:
 
     Why settled launches: on one of this project's 2-core machines a one-thread launch that follows
     pipelined launches ran about 1.25 times slower than in a run of one-thread launches,
-    for about a quarter of a second, fading out over some 15 launches of Case 2's late
-    field (README "A fourteenth round"). Checks that alternated the two paths launch by
-    launch therefore timed the one-thread path in that state and kept the pipeline where
+    for about a quarter of a second, fading out over some 15 launches of Case 2's late field
+    (docs/performance-log.md, "A fourteenth round"). Checks that alternated the two paths launch
+    by launch therefore timed the one-thread path in that state and kept the pipeline where
     one thread was faster; 12 settling launches were still too few there.
 
     A check that keeps the choice by a wide margin (the other path more than ``clear``

@@ -51,7 +51,7 @@ Two schemes (``solver.scheme``, ``m.gi[GAUSS_SEIDEL]``):
   parallel loop over the units cannot keep that order: the threaded CPU path and the GPU
   refuse the scheme (:class:`taichi_ice.IceTank`). A pass carries information across the
   whole contact network instead of one contact deep, so fewer passes reach the same
-  accuracy (README, "A fifteenth round").
+  accuracy (docs/performance-log.md, "A fifteenth round").
 """
 
 import taichi as ti
@@ -237,7 +237,8 @@ def solve_unit(m: ti.template(), s: ti.template(), a, b, c, two, need, it, rd, w
     normal rows. This holds in every pass, the first included: ``need`` says that the
     effective masses are not yet in the records (:data:`layout.UL_MASS`), and the first
     update computes them, so a unit that stays open all step never has them computed (about
-    half of Case 2's units are open speculative contacts, README "A twenty-fifth round").
+    half of Case 2's units are open speculative contacts, docs/performance-log.md, "A
+    twenty-fifth round").
     ``cq``: where the open unit is counted (:func:`bump`); ``serial``: no other thread
     touches the two bodies meanwhile (plain updates, :func:`.layout.add_fixed`). Returns
     whether an impulse changed and whether the unit was updated (its masses now stored)."""

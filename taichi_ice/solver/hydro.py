@@ -31,7 +31,8 @@ position in the plan, so the moments are degree-2 moments of the plan clipped by
 (Green's theorem on the clipped polygon). For an 8-vertex floe that is two loops over its
 vertices instead of some 28 clipped triangles; the two integrals agree to rounding (tested
 on every way the water line can cut a floe). Case 2's state at t = 400 s: 24-62 ns per
-floe-step against 196-280 ns for the face integrals (README, "A twenty-first round").
+floe-step against 196-280 ns for the face integrals (docs/performance-log.md, "A
+twenty-first round").
 
 The weight is defined as ``rho_w g A d`` (= ``rho_i g A h``), and an untilted floe takes the
 closed form ``rho_w g A (clamp(d - z, 0, h) - d)``, so a floe at ``z = 0`` with no tilt has a

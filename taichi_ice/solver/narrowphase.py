@@ -408,7 +408,7 @@ def write_contact(m: ti.template(), s: ti.template(), a, b, n, p, sep, length, n
         # uncorrected): it may not approach, so a loaded contact rests where it is. Until the
         # twenty-fourth round every gap inside the margin counted as touching (the target
         # was max(0, -gap / dt) = 0), so the margin acted as a skin round every floe and the
-        # ice loads grew with it (README, "A twenty-fourth round")
+        # ice loads grew with it (docs/performance-log.md, "A twenty-fourth round")
         tgt = 0.0
         if sep > m.prm[SLOP]:
             tgt = -sep / dt

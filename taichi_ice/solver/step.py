@@ -353,7 +353,7 @@ DUO_GRAIN = 4096
 DUO_JOIN_SPINS = 200000
 #: the pipelined step's defaults for :func:`k_advance_duo`'s ``batch`` (blocks solved per
 #: take of a pass's lock) and ``order`` (1: the second thread scans the passes from the
-#: last one down); see README, "A tenth round"
+#: last one down); see docs/performance-log.md, "A tenth round"
 SHARE_BATCH = 16
 SHARE_ORDER = 1
 

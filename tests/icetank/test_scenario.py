@@ -96,7 +96,7 @@ def test_pipeline_choice_key_reaches_the_tank(tmp_path):
 def test_contact_margin_key_reaches_the_tank_and_defaults_to_the_solvers():
     """``solver.contact_margin`` reaches the tank's solver parameters, and a scenario that
     does not set it gets the solver's own default (2 mm). The Case 2 scenarios ship 5 mm with
-    their 0.025 s step (README, "A twenty-fifth round"); the others the default."""
+    their 0.025 s step (docs/performance-log.md, "A twenty-fifth round"); the others the default."""
     import taichi_ice as tic
     from icetank.build import tank_params
 

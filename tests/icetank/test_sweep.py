@@ -114,8 +114,8 @@ def test_shipped_example_sweep_is_valid():
       "ice.concentration": {0.9}, "run.speed": {0.1}}),
 ])
 def test_shipped_study_sweeps_are_valid(name, scenario, n_cases, varied):
-    """The README's seed studies load, resolve to the shipped scenario and set what they
-    say in every case; every case's scenario validates (a dt the control period is no
+    """The seed studies (docs/performance-log.md) load, resolve to the shipped scenario and set
+    what they say in every case; every case's scenario validates (a dt the control period is no
     multiple of would not)."""
     from icetank.scenario import load_scenario
     from icetank.sweep import load_sweep

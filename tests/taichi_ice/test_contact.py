@@ -163,7 +163,7 @@ def test_a_gap_inside_the_margin_closes(margin):
     where it stops (to the passes' error), whatever the margin. The solver did otherwise
     until the twenty-fourth round: every gap inside the margin counted as touching, so the
     floe stopped at once, where it entered the margin, and every floe stood off its
-    neighbours by up to the margin (README, "A twenty-fourth round")."""
+    neighbours by up to the margin (docs/performance-log.md, "A twenty-fourth round")."""
     side = 0.5
     gap0 = 0.75 * margin
     v0 = V_CLOSE

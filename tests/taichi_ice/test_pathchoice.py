@@ -19,10 +19,10 @@ def _drive(ch, cost, n):
 
 
 class _Machine:
-    """A made-up 2-core machine with the reference machine's after-effect (README "A
-    fourteenth round"): a one-thread launch that starts within ``memory`` s of wall time
-    after a pipelined launch ended runs ``slow`` times slower than in a run of one-thread
-    launches."""
+    """A made-up 2-core machine with the reference machine's after-effect
+    (docs/performance-log.md, "A fourteenth round"): a one-thread launch that starts within
+    ``memory`` s of wall time after a pipelined launch ended runs ``slow`` times slower than in
+    a run of one-thread launches."""
 
     def __init__(self, pipe, one, slow=1.25, memory=0.25):
         self.cost = {PIPELINED: pipe, SERIAL: one}
