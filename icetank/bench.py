@@ -169,9 +169,10 @@ def format_bench(out: dict) -> str:
     return "\n".join(lines)
 
 
-def _one_execution(executions: list[str]) -> str:
-    """The step kernel of a set of runs: the one they share, or ``"per run"``."""
-    return executions[0] if len(set(executions)) == 1 else "per run"
+def _one_execution(executions, mixed: str = "per run") -> str:
+    """The step kernel of a set of runs: the one they share, or ``mixed``."""
+    kinds = set(executions)
+    return kinds.pop() if len(kinds) == 1 else mixed
 
 
 def run_sweep_cli(args, sizes: list[int]) -> dict:
@@ -197,24 +198,24 @@ def run_sweep_cli(args, sizes: list[int]) -> dict:
     rows = []
     for n, (stir, solver_kw), rs in zip(sizes, scenes, runs):
         ns = [r["ns_per_floe_step"] for r in rs]
+        exs = [r["execution"] for r in rs]
         rows.append(dict(floes=rs[0]["floes"], requested=n, stir=stir, solver=solver_kw,
                          realtime_factor=statistics.median(r["realtime_factor"] for r in rs),
                          ns_per_floe_step=statistics.median(ns),
                          ns_per_floe_step_runs=ns,
                          contacts_per_floe=statistics.median(r["contacts_per_floe"]
                                                              for r in rs),
-                         execution=_one_execution([r["execution"] for r in rs]),
-                         runs=len(rs), executions=[r["execution"] for r in rs],
+                         execution=_one_execution(exs), runs=len(rs), executions=exs,
                          path_ns_per_floe_step=rs[0]["path_ns_per_floe_step"]))
     c = [r["ns_per_floe_step"] for r in rows]
-    ex = {e for r in rows for e in r["executions"]}
     growth_runs = [b["ns_per_floe_step"] / a["ns_per_floe_step"]
                    for a, b in zip(runs[0], runs[-1])]
     return dict(sweep=rows, spread=max(c) / min(c), growth=c[-1] / c[0],
                 growth_runs=growth_runs, dt=args.dt,
                 iterations=args.iterations, tolerance=args.tolerance,
                 scheme=_scheme(args), precision=precision, kernel_opt=runs[0][0]["kernel_opt"],
-                execution=ex.pop() if len(ex) == 1 else "per size", stir=args.stir,
+                execution=_one_execution((e for r in rows for e in r["executions"]),
+                                         "per size"), stir=args.stir,
                 equal_work=equal)
 
 
