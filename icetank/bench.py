@@ -7,6 +7,9 @@ factor is simulated seconds per wall second after a warm-up that excludes compil
 ``--peer`` also runs the pymunk (Chipmunk2D) version of the same scene, the team's peer script
 ``shared/bench/peer_pymunk.py`` (found beside the checkout, or at ``$ICETANK_PEER_SCRIPT``), in
 a subprocess, and reports the ratio of the two real-time factors measured in the same run.
+With ``--sweep`` it runs the peer at every size right after ours and prints the peer's own
+growth of the cost per floe-step beside ours: how a mature engine's cost grows on the same
+scene.
 """
 
 from __future__ import annotations
@@ -48,6 +51,12 @@ def run_peer(n_floes: int, seconds: float, stir: float = 0.0) -> dict:
     out = {}
     for k, v in re.findall(r"(\w+)=([0-9.eE+-]+)", p.stdout):
         out[k] = float(v)
+    if all(out.get(k, 0) > 0 for k in ("floes", "sim_s", "dt", "wall_s")):
+        # the peer's cost per floe-step, from its wall time and its own step count (it steps
+        # int(T / dt) times), not from its 3-digit floe_steps_per_s
+        steps = int(out["sim_s"] / out["dt"])
+        if steps > 0:
+            out["ns_per_floe_step"] = out["wall_s"] * 1e9 / (out["floes"] * steps)
     return out
 
 
@@ -180,7 +189,10 @@ def run_sweep_cli(args, sizes: list[int]) -> dict:
     each timing every size once in the order given, so that a slow spell of the machine
     falls on every size alike. Each size's figure is the median over the rounds; the growth
     is the last size's median over the first's, and each round's own growth is kept too
-    (``growth_runs``), with the spread max/min of the medians."""
+    (``growth_runs``), with the spread max/min of the medians. With ``--peer`` the peer
+    scene runs right after each of ours, at the same size and stirring speed; each row then
+    has ``peer_pymunk`` (:func:`_peer_row`) and the summary the peer's growth
+    (:func:`_peer_growth`)."""
     from taichi_ice.bench import run_bench, similar_scene
     from taichi_ice.runtime import init
 
@@ -191,12 +203,16 @@ def run_sweep_cli(args, sizes: list[int]) -> dict:
     scenes = [similar_scene(n, sizes[0], args.stir) if equal else (args.stir, {})
               for n in sizes]
     rounds = max(1, args.repeat)
+    peer = bool(getattr(args, "peer", False))
     runs: list[list[dict]] = [[] for _ in sizes]
+    peers: list[list[dict]] = [[] for _ in sizes]
     for _ in range(rounds):
         for k, (n, (stir, solver_kw)) in enumerate(zip(sizes, scenes)):
             runs[k].append(run_bench(n, stir=stir, solver_kw=solver_kw, **kw))
+            if peer:  # right after ours, so that a slow spell falls on both
+                peers[k].append(run_peer(n, args.seconds, stir))
     rows = []
-    for n, (stir, solver_kw), rs in zip(sizes, scenes, runs):
+    for n, (stir, solver_kw), rs, ps in zip(sizes, scenes, runs, peers):
         ns = [r["ns_per_floe_step"] for r in rs]
         exs = [r["execution"] for r in rs]
         rows.append(dict(floes=rs[0]["floes"], requested=n, stir=stir, solver=solver_kw,
@@ -207,16 +223,50 @@ def run_sweep_cli(args, sizes: list[int]) -> dict:
                                                              for r in rs),
                          execution=_one_execution(exs), runs=len(rs), executions=exs,
                          path_ns_per_floe_step=rs[0]["path_ns_per_floe_step"]))
+        if peer:
+            rows[-1]["peer_pymunk"] = _peer_row(rows[-1], ps)
     c = [r["ns_per_floe_step"] for r in rows]
     growth_runs = [b["ns_per_floe_step"] / a["ns_per_floe_step"]
                    for a, b in zip(runs[0], runs[-1])]
+    extra = {}
+    if peer:
+        extra = _peer_growth(rows, peers)
     return dict(sweep=rows, spread=max(c) / min(c), growth=c[-1] / c[0],
-                growth_runs=growth_runs, dt=args.dt,
+                growth_runs=growth_runs, **extra, dt=args.dt,
                 iterations=args.iterations, tolerance=args.tolerance,
                 scheme=_scheme(args), precision=precision, kernel_opt=runs[0][0]["kernel_opt"],
                 execution=_one_execution((e for r in rows for e in r["executions"]),
                                          "per size"), stir=args.stir,
                 equal_work=equal)
+
+
+def _peer_row(row: dict, ps: list[dict]) -> dict:
+    """The peer's figures at one sweep size (``ps``: its run after each of ours): the medians
+    of its real-time factor and cost per floe-step over the runs that succeeded, each run's
+    cost (None where it failed), and ``ratio_to_peer``, our median real-time factor over
+    the peer's (as :func:`peer_summary`); ``error`` where no run succeeded."""
+    good = [p for p in ps if p.get("ns_per_floe_step", 0) > 0]
+    if not good:
+        return {"error": ps[0].get("error", "peer gave no timing") if ps else "peer not run"}
+    rtf = statistics.median(p["realtime_factor"] for p in good)
+    return dict(floes=int(good[0]["floes"]), realtime_factor=rtf,
+                ns_per_floe_step=statistics.median(p["ns_per_floe_step"] for p in good),
+                ns_per_floe_step_runs=[p.get("ns_per_floe_step") for p in ps],
+                ratio_to_peer=row["realtime_factor"] / rtf)
+
+
+def _peer_growth(rows: list[dict], peers: list[list[dict]]) -> dict:
+    """The peer's growth over the sweep: its last size's median cost per floe-step over its
+    first's (None where either failed), and each round's own (None for a round where
+    either run failed)."""
+    first, last = rows[0]["peer_pymunk"], rows[-1]["peer_pymunk"]
+    if "error" in first or "error" in last:
+        return dict(peer_growth=None, peer_growth_runs=[])
+    per = [b["ns_per_floe_step"] / a["ns_per_floe_step"]
+           if a.get("ns_per_floe_step", 0) > 0 and b.get("ns_per_floe_step", 0) > 0 else None
+           for a, b in zip(peers[0], peers[-1])]
+    return dict(peer_growth=last["ns_per_floe_step"] / first["ns_per_floe_step"],
+                peer_growth_runs=per)
 
 
 def format_sweep(out: dict) -> str:
@@ -247,6 +297,18 @@ def format_sweep(out: dict) -> str:
         lines.append(f"  floes={r['floes']:7d}{at} realtime_factor={r['realtime_factor']:8.3f} "
                      f"ns_per_floe_step={r['ns_per_floe_step']:6.0f} "
                      f"contacts_per_floe={r['contacts_per_floe']:.2f}{how}")
+        pr = r.get("peer_pymunk")
+        if pr is not None and "error" in pr:
+            lines.append(f"    peer pymunk: {pr['error']}")
+        elif pr is not None:
+            pns = [x for x in pr["ns_per_floe_step_runs"] if x is not None]
+            rng = f" [{min(pns):.0f}-{max(pns):.0f}]" if len(pr["ns_per_floe_step_runs"]) > 1 else ""
+            fail = pr["ns_per_floe_step_runs"].count(None)
+            rng += f" ({fail} failed)" if fail else ""
+            lines.append(f"    peer pymunk floes={pr['floes']:7d} realtime_factor="
+                         f"{pr['realtime_factor']:8.3f} ns_per_floe_step="
+                         f"{pr['ns_per_floe_step']:6.0f}{rng}; ratio icetank/pymunk = "
+                         f"{pr['ratio_to_peer']:.2f}")
     lines.append(f"spread (max/min ns per floe-step) = {out['spread']:.2f}; growth from "
                  f"{out['sweep'][0]['floes']} to {out['sweep'][-1]['floes']} floes = "
                  f"{out['growth']:.2f}x")
@@ -254,4 +316,17 @@ def format_sweep(out: dict) -> str:
     if len(g) > 1:
         lines.append("growth in each round: " + " / ".join(f"{x:.2f}x" for x in g)
                      + f" (median {statistics.median(g):.2f}x)")
+    if "peer_growth" in out:
+        pg = out["peer_growth"]
+        if pg is None:
+            lines.append("peer pymunk's growth: not measured (a peer run failed)")
+        else:
+            rows = out["sweep"]
+            lines.append(f"peer pymunk's growth from {rows[0]['peer_pymunk']['floes']} to "
+                         f"{rows[-1]['peer_pymunk']['floes']} floes = {pg:.2f}x (the same scene "
+                         "in Chipmunk2D, one core)")
+            per = out.get("peer_growth_runs") or []
+            if len(per) > 1:
+                lines.append("peer's growth in each round: " + " / ".join(
+                    "failed" if x is None else f"{x:.2f}x" for x in per))
     return "\n".join(lines)

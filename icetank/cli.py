@@ -176,6 +176,10 @@ def cmd_bench(args) -> int:
         raise ScenarioError(["bench: --equal-work runs each --sweep size as a scaled copy of "
                              "the first (the --stir speed, contact margin and slop with the "
                              "floe length): give both --sweep and --stir > 0"])
+    if args.equal_work and args.peer:
+        raise ScenarioError(["bench: --equal-work scales our contact margin and slop with the "
+                             "floe length, which the peer's scene cannot follow: run --peer "
+                             "without --equal-work"])
     if args.sweep:
         from icetank.bench import format_sweep, run_sweep_cli
 
@@ -396,7 +400,8 @@ def build_parser() -> argparse.ArgumentParser:
                         "repeat runs the peer after ours; with --sweep each repeat is a round "
                         "over every size in turn")
     p.add_argument("--peer", action="store_true",
-                   help="also run the pymunk peer scene (needs pymunk) and print the ratio")
+                   help="also run the pymunk peer scene (needs pymunk) and print the ratio; "
+                        "with --sweep, at every size after ours, with the peer's growth")
     p.add_argument("--cpu-parallel", action="store_true",
                    help="CPU: one parallel loop per phase on Taichi's thread pool instead of "
                         "whole periods on one thread (solver.cpu_parallel)")

@@ -85,6 +85,83 @@ def test_peer_is_stirred_like_our_scene(tmp_path, monkeypatch):
     assert run_peer(1234, 0.7)["stir"] == 0.0
 
 
+def test_peer_cost_per_floe_step_is_from_its_wall_time_and_its_own_step_count(tmp_path,
+                                                                              monkeypatch):
+    """The peer's cost per floe-step comes from its printed wall time and the steps it
+    really took: ``int(T / dt)``, which for T = 0.29 s at dt = 0.01 s is 28, not 29 (the
+    peer script's own loop; 0.29 / 0.01 is 28.999... in floating point). Its 3-digit
+    ``floe_steps_per_s`` is not used. Tolerance 1e-12: one division's rounding."""
+    from icetank.bench import run_peer
+
+    fake = tmp_path / "peer.py"
+    fake.write_text(
+        "def main(N_target=4000, T=5.0, dt=0.01, stir=0.0):\n"
+        "    steps = int(T / dt)\n"
+        "    print(f'pymunk floes={N_target - 7} dt={dt} sim_s={T} wall_s=0.811 '\n"
+        "          f'realtime_factor={T / 0.811:.2f} floe_steps_per_s=1.23e+05 steps={steps}')\n")
+    monkeypatch.setenv("ICETANK_PEER_SCRIPT", str(fake))
+    out = run_peer(1007, 0.29, 0.05)
+    assert out["steps"] == 28
+    assert out["ns_per_floe_step"] == pytest.approx(0.811e9 / (1000 * 28), rel=1e-12)
+
+
+def test_sweep_with_peer_runs_it_after_ours_at_every_size_and_gives_its_growth(monkeypatch,
+                                                                              capsys):
+    """``--sweep --peer --repeat R``: at every size of every round the peer runs right after
+    ours, at the same size and stirring speed. Each row's peer figures are the medians of its
+    runs that succeeded (checked against numpy), a failed run is kept as None and left out;
+    the peer's growth is its last median over its first, each round's own growth is kept
+    (None for the round whose run failed), and the ratio at each size is our median
+    real-time factor over the peer's. ``--equal-work`` with ``--peer`` is refused: the
+    peer's scene has no margin or slop to scale."""
+    import icetank.bench as ib
+    import taichi_ice.bench as tb
+
+    calls = []
+    monkeypatch.setattr(tb, "run_bench", _fake_bench(calls))
+    sizes = [400, 1600, 6400]
+    # the peer's cost per floe-step, call by call; None: a failed run
+    peer_ns = iter([900.0, 2000.0, 4100.0, 700.0, None, 5200.0, 1100.0, 2600.0, 3900.0])
+
+    def fake_peer(n, seconds, stir=0.0):
+        calls.append(("peer", n, stir))
+        ns = next(peer_ns)
+        if ns is None:
+            return {"error": "peer failed"}
+        return {"floes": n - 5, "ns_per_floe_step": ns, "stir": stir,
+                "realtime_factor": 1e9 / (ns * (n - 5))}
+
+    monkeypatch.setattr(ib, "run_peer", fake_peer)
+    argv = ["bench", "--sweep", ",".join(map(str, sizes)), "--stir", "0.05", "--repeat", "3",
+            "--seconds", "0.1", "--peer", "--json"]
+    assert main(argv) == 0
+    out = capsys.readouterr().out
+    d = json.loads(out.strip().splitlines()[-1])
+    want = []
+    for n in sizes * 3:
+        want += [(n, 0.05), ("peer", n)]
+    assert [(c[0], c[1]) if c[0] != "peer" else ("peer", c[1]) for c in calls] == want
+    assert all(c[2] == 0.05 for c in calls if c[0] == "peer")
+    ns = np.array([[900.0, 2000.0, 4100.0], [700.0, np.nan, 5200.0],
+                   [1100.0, 2600.0, 3900.0]])
+    med = np.nanmedian(ns, axis=0)
+    rows = d["sweep"]
+    for k, r in enumerate(rows):
+        p = r["peer_pymunk"]
+        assert p["ns_per_floe_step"] == pytest.approx(med[k], rel=1e-15)
+        runs = [None if np.isnan(x) else x for x in ns[:, k]]
+        assert p["ns_per_floe_step_runs"] == runs
+        rtf = np.median([1e9 / (x * (sizes[k] - 5)) for x in ns[:, k] if not np.isnan(x)])
+        assert p["realtime_factor"] == pytest.approx(rtf, rel=1e-15)
+        assert p["ratio_to_peer"] == pytest.approx(r["realtime_factor"] / rtf, rel=1e-15)
+    assert d["peer_growth"] == pytest.approx(med[-1] / med[0], rel=1e-15)
+    assert d["peer_growth_runs"] == pytest.approx(ns[:, -1] / ns[:, 0], rel=1e-15)
+    assert "peer pymunk's growth from 395 to 6395 floes" in out and "(1 failed)" in out
+    calls.clear()
+    assert main(argv + ["--equal-work"]) == 2
+    assert "--equal-work" in capsys.readouterr().err and calls == []
+
+
 def test_bench_scheme_option_reaches_the_solver(capsys):
     """``--scheme`` is reported in the bench's JSON, and the bench scene's tank is built
     with it: its model slot holds the Gauss-Seidel buffer (1 + (iterations + 1) % 2) or 0
