@@ -216,6 +216,36 @@ def cmd_compile(args) -> int:
     return EXIT_OK if out["failed"] == 0 else EXIT_RUN_FAILED
 
 
+def cmd_count(args) -> int:
+    from icetank.count import CountError, format_counts, run_counts
+
+    sizes = _floe_counts(args.floes, "count: --floes")
+    if args.steps < 1:
+        raise ScenarioError([f"count: --steps must be >= 1 (got {args.steps})"])
+    if not args.settle >= 0.0:
+        raise ScenarioError([f"count: --settle must be >= 0 s (got {args.settle})"])
+    if not args.stir >= 0.0:
+        raise ScenarioError([f"count: --stir must be >= 0 m/s (got {args.stir})"])
+    if args.equal_work and not args.stir > 0.0:
+        raise ScenarioError(["count: --equal-work scales the --stir speed with the floe "
+                             "length: give --stir > 0"])
+    ll = args.ll_mb
+    if not (1 <= ll <= 1024 and ll & (ll - 1) == 0):
+        raise ScenarioError([f"count: --ll-mb must be a power of two from 1 to 1024 "
+                             f"(callgrind's cache model; got {ll})"])
+    try:
+        out = run_counts(sizes, stir=args.stir, equal_work=args.equal_work,
+                         settle_s=args.settle, steps=args.steps, ll_bytes=ll << 20,
+                         kernel_opt=args.kernels, keep_dir=args.keep)
+    except CountError as e:
+        print(f"icetank count: {e}", file=sys.stderr)
+        return EXIT_RUN_FAILED
+    print(format_counts(out), flush=True)
+    if args.json:
+        _print_summary(out, True)
+    return EXIT_OK if all(r["same_scene"] for r in out["counts"]) else EXIT_RUN_FAILED
+
+
 _STATUS_CODE = {"complete": EXIT_OK, "interrupted": EXIT_INTERRUPTED}
 
 
@@ -422,6 +452,32 @@ def build_parser() -> argparse.ArgumentParser:
                         "work per floe and the growth measures the solver, not the scene")
     p.add_argument("--json", action="store_true", help="print one JSON summary as the last line")
     p.set_defaults(func=cmd_bench)
+
+    p = sub.add_parser("count", help="the bench step's instructions and simulated cache "
+                                     "misses per floe-step, counted with callgrind (needs "
+                                     "valgrind and a C compiler)")
+    p.add_argument("--floes", required=True, metavar="N1,N2,...",
+                   help="floe counts of the bench scene; the growth is from the first to the "
+                        "last")
+    p.add_argument("--stir", type=float, default=0.05, metavar="V",
+                   help="stirring speed, m/s (default 0.05, the moving-field bench; 0: at rest)")
+    p.add_argument("--equal-work", action="store_true",
+                   help="each size a scaled copy of the first, as icetank bench --equal-work")
+    p.add_argument("--settle", type=float, default=1.2, metavar="S",
+                   help="simulated seconds run natively before the count (default 1.2: the "
+                        "bench's warm-up and its 1 s window)")
+    p.add_argument("--steps", type=int, default=10, metavar="K",
+                   help="steps counted (default 10: the neighbour lists are rebuilt on some "
+                        "steps only), after one step that warms the caches")
+    p.add_argument("--ll-mb", type=int, default=32, metavar="MB",
+                   help="simulated last-level cache, MB, 16-way (default 32: the reference "
+                        "machine's L3)")
+    p.add_argument("--kernels", choices=("fast", "full"), default="fast",
+                   help="ICETANK_KERNEL_OPT of the counted kernels (default fast: compiled in "
+                        "seconds, the same results)")
+    p.add_argument("--keep", metavar="DIR", help="keep the callgrind dumps in DIR")
+    p.add_argument("--json", action="store_true", help="print one JSON summary as the last line")
+    p.set_defaults(func=cmd_count)
 
     p = sub.add_parser("compile", help="compile the kernels of scenarios or bench sizes ahead "
                                        "of a run, several processes at once")
