@@ -77,8 +77,12 @@ def test_a_count_is_the_bench_scene_and_repeats(tmp_path):
     from the first to the second is 1 within that. The counted run is the native run's
     scene (SAME_SCENE_REL), most data reads hit the first level, and a last-level miss is a
     first-level miss."""
-    from icetank.count import run_counts
+    from icetank.count import _build_helper, run_counts
 
+    try:  # valgrind without its client-request header (valgrind/callgrind.h): nothing to test
+        _build_helper(shutil.which("cc"), str(tmp_path))
+    except CountError as e:
+        pytest.skip(str(e))
     out = run_counts([1000, 1000], steps=2, settle_s=0.3, keep_dir=str(tmp_path))
     a, b = out["counts"]
     for r in (a, b):
