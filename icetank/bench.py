@@ -224,7 +224,7 @@ def run_sweep_cli(args, sizes: list[int]) -> dict:
                          execution=_one_execution(exs), runs=len(rs), executions=exs,
                          path_ns_per_floe_step=rs[0]["path_ns_per_floe_step"]))
         if peer:
-            rows[-1]["peer_pymunk"] = _peer_row(rows[-1], ps)
+            rows[-1]["peer_pymunk"] = _peer_row(rs, ps)
     c = [r["ns_per_floe_step"] for r in rows]
     growth_runs = [b["ns_per_floe_step"] / a["ns_per_floe_step"]
                    for a, b in zip(runs[0], runs[-1])]
@@ -240,19 +240,20 @@ def run_sweep_cli(args, sizes: list[int]) -> dict:
                 equal_work=equal)
 
 
-def _peer_row(row: dict, ps: list[dict]) -> dict:
-    """The peer's figures at one sweep size (``ps``: its run after each of ours): the medians
-    of its real-time factor and cost per floe-step over the runs that succeeded, each run's
-    cost (None where it failed), and ``ratio_to_peer``, our median real-time factor over
-    the peer's (as :func:`peer_summary`); ``error`` where no run succeeded."""
-    good = [p for p in ps if p.get("ns_per_floe_step", 0) > 0]
-    if not good:
-        return {"error": ps[0].get("error", "peer gave no timing") if ps else "peer not run"}
-    rtf = statistics.median(p["realtime_factor"] for p in good)
-    return dict(floes=int(good[0]["floes"]), realtime_factor=rtf,
-                ns_per_floe_step=statistics.median(p["ns_per_floe_step"] for p in good),
+def _peer_row(rs: list[dict], ps: list[dict]) -> dict:
+    """The peer's figures at one sweep size (``rs``: our runs, ``ps``: the peer's run after
+    each): its median real-time factor and ``ratio_to_peer`` as :func:`peer_summary` gives
+    them, the median of its cost per floe-step over the runs that succeeded and each run's
+    cost (None where it failed); ``error`` where no run succeeded."""
+    s = peer_summary([r["realtime_factor"] for r in rs], ps)
+    ns = [p["ns_per_floe_step"] for p in ps if p.get("ns_per_floe_step", 0) > 0]
+    if "ratio_to_peer" not in s or not ns:
+        return {"error": s["peer_pymunk"].get("error", "peer gave no timing")}
+    return dict(floes=int(s["peer_pymunk"]["floes"]),
+                realtime_factor=s["peer_pymunk"]["realtime_factor"],
+                ns_per_floe_step=statistics.median(ns),
                 ns_per_floe_step_runs=[p.get("ns_per_floe_step") for p in ps],
-                ratio_to_peer=row["realtime_factor"] / rtf)
+                ratio_to_peer=s["ratio_to_peer"])
 
 
 def _peer_growth(rows: list[dict], peers: list[list[dict]]) -> dict:

@@ -96,10 +96,8 @@ def _field_digest(tank) -> str:
     fields bit for bit."""
     s, nf = tank.s, tank.n_floes
     h = hashlib.sha256()
-    for name in ("x", "psi", "v", "w"):
-        f = getattr(s, name, None)
-        if f is not None:
-            h.update(f.to_numpy()[:nf].tobytes())
+    for f in (s.x, s.psi, s.v, s.w):
+        h.update(f.to_numpy()[:nf].tobytes())
     return h.hexdigest()[:16]
 
 
